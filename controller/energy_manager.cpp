@@ -1,0 +1,1 @@
+#include "controller/energy_manager.h"

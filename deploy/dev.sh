@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Developer entry point: install dependencies, build (Release), then
+#   main   run the main job (the WLTC scenario with the baseline controller)
+#   test   run the whole test suite
+#   bench  run the benchmarks
+set -euo pipefail
+cd "$(dirname "$0")/.."
+job="${1:-main}"
+bash deploy/install-deps.sh
+BUILD_DIR="${BUILD_DIR:-build}"
+cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build "$BUILD_DIR" -j"$(nproc)"
+case "$job" in
+  main)  "$BUILD_DIR/orchestrator/phevsim" run orchestrator/data/scenarios/wltc_cdcs.pbtxt --out "$BUILD_DIR/out/wltc_cdcs" ;;
+  test)  ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)" ;;
+  bench) "$BUILD_DIR/tests/phevsim_bench" ;;
+  *) echo "usage: deploy/dev.sh [main|test|bench]" >&2; exit 2 ;;
+esac

@@ -1,0 +1,5 @@
+file(GLOB PLANT_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(phevsim_plant STATIC ${PLANT_SOURCES})
+target_include_directories(phevsim_plant PUBLIC ${PROJECT_SOURCE_DIR})
+target_link_libraries(phevsim_plant PUBLIC phevsim_idl Eigen3::Eigen)
+target_compile_definitions(phevsim_plant PRIVATE PHEVSIM_SOURCE_DIR="${PHEVSIM_SOURCE_DIR}")
