@@ -1,1 +1,46 @@
+// The energy-management interface (DESIGN §4): each step the manager turns the
+// plant's Measurement(k) into the Command(k) that the plant applies over k -> k+1.
+//
+// Lifecycle: construct (parameters, the vehicle's params by reference: they outlive
+// the manager) -> reset(trip) once before step 0 -> update() once per step, in step
+// order. update() is real-time safe: no allocation, no I/O, no clock.
 #pragma once
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "plant/vehicle.h"
+
+namespace phevsim {
+namespace config {
+class ControllerSpec;
+}
+
+// What is known about the trip before it starts.
+struct TripInfo {
+  double distance_m = 0;  // declared or navigated trip length
+  double duration_s = 0;
+  const SampledCycle* route = nullptr;  // the route ahead when navigation is on, else null
+};
+
+class EnergyManager {
+ public:
+  virtual ~EnergyManager() = default;
+  virtual const char* name() const = 0;
+  virtual void reset(const TripInfo& trip) = 0;
+  virtual Command update(const Measurement& m) = 0;
+};
+
+// The controllers a scenario can name, and the factory. Unknown names throw
+// Error(kConfig) listing the valid ones.
+std::vector<std::string> energy_manager_names();
+std::unique_ptr<EnergyManager> make_energy_manager(const config::ControllerSpec& spec, const VehicleParams& vehicle);
+
+// Engine set-points shared by the managers: the best-efficiency point for a brake power
+// in series (speed from the engine's operating line), and the torque for a power at the
+// clutched speed in parallel.
+Command series_command(const VehicleParams& v, double engine_power_W);
+Command parallel_command(const VehicleParams& v, double wheel_speed_radps, double engine_power_W);
+
+}  // namespace phevsim

@@ -1,0 +1,32 @@
+#include "orchestrator/runner.h"
+
+#include "orchestrator/config_loader.h"
+
+namespace phevsim {
+
+Simulation make_simulation(const LoadedScenario& scenario) {
+  Simulation sim;
+  sim.params = make_vehicle_params(scenario.vehicle, parent_dir(scenario.vehicle_path), scenario.spec);
+  sim.state = make_vehicle_state(sim.params, scenario.spec);
+  sim.manager = make_energy_manager(scenario.spec.controller(), sim.params);
+  sim.trip.distance_m = scenario.sampled.distance_m.back();
+  sim.trip.duration_s = static_cast<double>(scenario.sampled.steps * scenario.sampled.step_ns) * 1e-9;
+  sim.trip.route = &scenario.sampled;
+  return sim;
+}
+
+void run_steps(Simulation& sim, const SampledCycle& cycle, const std::vector<StepObserver*>& observers,
+               const std::function<void(uint64_t step)>& progress, uint64_t progress_every) {
+  const double dt_s = static_cast<double>(cycle.step_ns) * 1e-9;
+  sim.manager->reset(sim.trip);
+  for (auto* o : observers) o->on_start(sim.params, sim.state);
+  for (uint64_t k = 0; k < cycle.steps; ++k) {
+    const Measurement m = measure(sim.params, sim.state, cycle, k);
+    const Command c = sim.manager->update(m);
+    const StepRecord r = advance(sim.params, sim.state, m, c, dt_s);
+    for (auto* o : observers) o->on_step(m, c, r);
+    if (progress && progress_every > 0 && (k + 1) % progress_every == 0) progress(k + 1);
+  }
+}
+
+}  // namespace phevsim

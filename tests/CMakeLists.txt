@@ -17,6 +17,7 @@ foreach(area plant controller orchestrator)
     target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
     target_compile_definitions(${target} PRIVATE PHEVSIM_SOURCE_DIR="${PHEVSIM_SOURCE_DIR}"
                                                  PHEVSIM_BINARY="$<TARGET_FILE:phevsim>")
+    add_dependencies(${target} phevsim)
     gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
   endforeach()
 endforeach()

@@ -1,0 +1,22 @@
+// `phevsim cycle ...`: list the shipped drive-cycle library and print paper Table 2
+// statistics of library cycles or user CSV files.
+#pragma once
+
+#include <string>
+#include <vector>
+
+namespace phevsim {
+
+// `args` are the words after `phevsim cycle`:
+//   list                      library names, one per line, with duration and distance
+//   stats [--csv] CYCLE...    Table 2 statistics (aligned table, or CSV with --csv)
+//   --help | -h               complete usage
+// Prints to std::cout and returns 0. Throws phevsim::Error (kInput, exit status 2) on a
+// bad command line, an unknown cycle name or a rejected cycle file; the caller prints
+// the message and exits with Error::exit_status().
+int run_cycle_command(const std::vector<std::string>& args);
+
+// The usage text printed by `phevsim cycle --help`.
+std::string cycle_command_usage();
+
+}  // namespace phevsim

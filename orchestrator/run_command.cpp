@@ -1,0 +1,117 @@
+#include "orchestrator/run_command.h"
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstdio>
+#include <cstring>
+#include <iostream>
+
+#include "orchestrator/config_loader.h"
+#include "orchestrator/runner.h"
+#include "orchestrator/summary.h"
+#include "orchestrator/trace_writer.h"
+#include "plant/data_root.h"
+#include "plant/error.h"
+
+namespace phevsim {
+namespace {
+constexpr uint64_t kProgressUpdates = 50;
+constexpr int kProgressBarWidth = 40;
+}  // namespace
+
+const char* run_usage() {
+  return "usage: phevsim run SCENARIO.pbtxt [options]\n"
+         "\n"
+         "Runs one scenario and writes trace.csv (one row per step, units in the column\n"
+         "names) and summary.json into the output folder, then prints the summary table.\n"
+         "Nothing is written unless the run completes.\n"
+         "\n"
+         "options:\n"
+         "  --out DIR       output folder (default: the scenario's output.directory, else ./out)\n"
+         "  --in-process    run plant and controller in this process (the only mode until the\n"
+         "                  DDS services exist)\n"
+         "  --no-files      print the summary only; write nothing\n"
+         "  --quiet         no progress bar, no table (files are still written)\n"
+         "  -h, --help      this text\n"
+         "\n"
+         "exit status: 0 done, 2 bad configuration or input, 3 cannot write output, 4 run failed\n";
+}
+
+void make_directories(const std::string& path) {
+  if (path.empty()) return;
+  std::string partial;
+  size_t pos = 0;
+  while (pos != std::string::npos) {
+    pos = path.find('/', pos + 1);
+    partial = path.substr(0, pos);
+    if (partial.empty()) continue;
+    if (::mkdir(partial.c_str(), 0755) != 0 && errno != EEXIST) {
+      throw Error(ErrorCode::kIo, partial + ": cannot create folder: " + std::strerror(errno));
+    }
+  }
+}
+
+results::RunSummary run_scenario(const RunRequest& request) {
+  const LoadedScenario scenario = load_scenario(request.scenario_path);
+  Simulation sim = make_simulation(scenario);
+  const auto& cycle = scenario.sampled;
+  const double dt_s = static_cast<double>(cycle.step_ns) * 1e-9;
+  SummaryBuilder summary(scenario.spec.name(), cycle.name, scenario.spec.controller().name(), dt_s);
+  const bool trace_on = request.write_files && scenario.spec.output().write_trace();
+  TraceWriter trace(cycle.step_ns, scenario.spec.output().trace_every_n_steps(), trace_on ? cycle.steps : 0);
+  std::vector<StepObserver*> observers{&summary};
+  if (trace_on) observers.push_back(&trace);
+
+  const bool show_progress = !request.quiet && ::isatty(STDERR_FILENO);
+  const uint64_t every = std::max<uint64_t>(1, cycle.steps / kProgressUpdates);
+  auto progress = [&](uint64_t k) {
+    const int filled = static_cast<int>(kProgressBarWidth * k / cycle.steps);
+    std::fprintf(stderr, "\r  [%-*.*s] %3d%%", kProgressBarWidth, filled,
+                 "########################################", static_cast<int>(100 * k / cycle.steps));
+  };
+  run_steps(sim, cycle, observers, show_progress ? std::function<void(uint64_t)>(progress) : nullptr, every);
+  if (show_progress) std::fprintf(stderr, "\n");
+  const results::RunSummary result = summary.finish(sim.params, sim.state);
+
+  if (request.write_files) {
+    std::string dir = request.out_dir.empty() ? scenario.spec.output().directory() : request.out_dir;
+    make_directories(dir);
+    if (trace_on) write_file_atomically(join_path(dir, "trace.csv"), trace.csv());
+    write_file_atomically(join_path(dir, "summary.json"), summary_to_json(result));
+  }
+  return result;
+}
+
+int run_command(const std::vector<std::string>& args) {
+  RunRequest request;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "-h" || a == "--help") {
+      std::cout << run_usage();
+      return 0;
+    } else if (a == "--out") {
+      if (i + 1 >= args.size()) throw Error(ErrorCode::kConfig, "run: --out needs a folder");
+      request.out_dir = args[++i];
+    } else if (a == "--in-process") {
+      // The default until the DDS services exist.
+    } else if (a == "--no-files") {
+      request.write_files = false;
+    } else if (a == "--quiet") {
+      request.quiet = true;
+    } else if (!a.empty() && a[0] == '-') {
+      throw Error(ErrorCode::kConfig, "run: unknown option '" + a + "'\n" + run_usage());
+    } else if (request.scenario_path.empty()) {
+      request.scenario_path = a;
+    } else {
+      throw Error(ErrorCode::kConfig, "run: one scenario file expected, got also '" + a + "'");
+    }
+  }
+  if (request.scenario_path.empty()) throw Error(ErrorCode::kConfig, std::string("run: no scenario file\n") + run_usage());
+  const results::RunSummary s = run_scenario(request);
+  if (!request.quiet) std::cout << summary_table(s);
+  return 0;
+}
+
+}  // namespace phevsim

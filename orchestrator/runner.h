@@ -1,0 +1,38 @@
+// The in-process runner: the lock-step loop of one scenario with plant and energy
+// manager in one process. Observers watch each step; components never write
+// telemetry themselves (DESIGN §3 rule 6).
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <vector>
+
+#include "controller/energy_manager.h"
+#include "orchestrator/config_loader.h"
+#include "plant/vehicle.h"
+#include "results.pb.h"
+
+namespace phevsim {
+
+// Watches a run. on_step is called once per step k after the plant advanced to k+1.
+class StepObserver {
+ public:
+  virtual ~StepObserver() = default;
+  virtual void on_start(const VehicleParams& params, const VehicleState& initial) {}
+  virtual void on_step(const Measurement& m, const Command& c, const StepRecord& r) = 0;
+};
+
+// Everything a run needs, built from a loaded scenario.
+struct Simulation {
+  VehicleParams params;
+  VehicleState state;
+  std::unique_ptr<EnergyManager> manager;
+  TripInfo trip;
+};
+Simulation make_simulation(const LoadedScenario& scenario);
+
+// Steps k = 0 .. steps-1. `progress` (may be empty) is called every `progress_every` steps.
+void run_steps(Simulation& sim, const SampledCycle& cycle, const std::vector<StepObserver*>& observers,
+               const std::function<void(uint64_t step)>& progress = {}, uint64_t progress_every = 0);
+
+}  // namespace phevsim

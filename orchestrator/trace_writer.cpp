@@ -1,0 +1,48 @@
+#include "orchestrator/trace_writer.h"
+
+#include <cinttypes>
+#include <cstdio>
+
+namespace phevsim {
+namespace {
+constexpr double kKmhPerMps = 3.6;
+constexpr double kRpmPerRadps = 60.0 / (2.0 * 3.14159265358979323846);
+constexpr uint64_t kNsPerS = 1000000000ULL;
+constexpr size_t kBytesPerRow = 320;
+}  // namespace
+
+const char* TraceWriter::header() {
+  return "time_s,step,target_speed_kmh,speed_kmh,distance_m,grade_pct,mode,engine_on,wheel_force_demand_N,"
+         "wheel_force_N,friction_brake_N,engine_speed_rpm,engine_torque_Nm,front_motor_torque_Nm,"
+         "rear_motor_torque_Nm,generator_torque_Nm,battery_power_kW,battery_current_A,battery_voltage_V,soc_pct,"
+         "battery_temperature_C,battery_heat_W,fuel_rate_gps,fuel_cumulative_g,co2_rate_gps,hc_rate_mgps,"
+         "co_rate_mgps,nox_rate_mgps\n";
+}
+
+TraceWriter::TraceWriter(uint64_t step_ns, uint64_t every_n_steps, uint64_t expected_steps)
+    : step_ns_(step_ns), every_(every_n_steps) {
+  text_.reserve(kBytesPerRow * (expected_steps / every_n_steps + 2));
+  text_ += header();
+}
+
+void TraceWriter::on_step(const Measurement& m, const Command&, const StepRecord& r) {
+  cumulative_fuel_g_ += r.fuel_g;
+  const uint64_t k1 = m.step + 1;
+  if (k1 % every_ != 0) return;
+  const double dt_s = static_cast<double>(step_ns_) * 1e-9;
+  const uint64_t t_ns = k1 * step_ns_;
+  char row[640];
+  const int n = std::snprintf(
+      row, sizeof row,
+      "%" PRIu64 ".%09" PRIu64 ",%" PRIu64 ",%.6g,%.6g,%.9g,%.4g,%s,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,"
+      "%.6g,%.6g,%.9g,%.6g,%.6g,%.6g,%.9g,%.6g,%.6g,%.6g,%.6g\n",
+      t_ns / kNsPerS, t_ns % kNsPerS, k1, r.target_speed_mps * kKmhPerMps, r.speed_mps * kKmhPerMps, r.distance_m,
+      r.grade_frac * 100.0, mode_name(r.mode), r.engine_on ? 1 : 0, r.wheel_force_demand_N, r.wheel_force_N,
+      r.friction_brake_N, r.engine_speed_radps * kRpmPerRadps, r.engine_torque_Nm, r.front_motor_torque_Nm,
+      r.rear_motor_torque_Nm, r.generator_torque_Nm, r.battery.terminal_power_W * 1e-3, r.battery.current_A,
+      r.battery.terminal_voltage_V, r.soc_pct, r.battery_temperature_C, r.battery.heat_total_W, r.fuel_g / dt_s,
+      cumulative_fuel_g_, r.co2_g / dt_s, r.hc_g / dt_s * 1e3, r.co_g / dt_s * 1e3, r.nox_g / dt_s * 1e3);
+  text_.append(row, static_cast<size_t>(n));
+}
+
+}  // namespace phevsim

@@ -1,0 +1,207 @@
+#include "plant/engine.h"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <utility>
+#include <vector>
+
+#include "plant/csv.h"
+#include "plant/error.h"
+#include "vehicle.pb.h"
+
+namespace phevsim {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kRadpsPerRpm = 2.0 * kPi / 60.0;
+constexpr double kRpmPerKrpm = 1000.0;
+// Molar masses, g/mol: CO2 per carbon burned.
+constexpr double kCo2MolarMass_g_per_mol = 44.0095;
+constexpr double kCarbonMolarMass_g_per_mol = 12.011;
+// Best-efficiency line: powers every kPowerStep_W from 0 to max power; candidate
+// speeds every kSpeedSweepStep_radps (about 5 rpm) plus the WOT breakpoints.
+constexpr double kPowerStep_W = 500.0;
+constexpr double kSpeedSweepStep_radps = 0.5;
+// Relative slack when comparing a torque with the WOT curve (rounding of P/w).
+constexpr double kWotRelativeTolerance = 1e-9;
+
+std::string resolve(const std::string& base_dir, const std::string& file) {
+  if (file.empty() || file[0] == '/' || base_dir.empty()) return file;
+  return base_dir + "/" + file;
+}
+
+// Unique sorted values of one column.
+std::vector<double> axis_of(const std::vector<double>& values) {
+  std::vector<double> axis = values;
+  std::sort(axis.begin(), axis.end());
+  axis.erase(std::unique(axis.begin(), axis.end()), axis.end());
+  return axis;
+}
+
+}  // namespace
+
+EngineParams make_engine_params(const config::EngineSpec& spec, const std::string& base_dir) {
+  EngineParams p;
+  const std::string map_path = resolve(base_dir, spec.map_file());
+  const std::string wot_path = resolve(base_dir, spec.wot_file());
+  const char* flow_columns[] = {"fuel_gps", "hc_gps", "co_gps", "nox_gps"};
+  const CsvTable map =
+      read_csv(map_path, {"speed_rpm", "torque_Nm", "fuel_gps", "hc_gps", "co_gps", "nox_gps"});
+  const int c_speed = map.column("speed_rpm");
+  const int c_torque = map.column("torque_Nm");
+
+  // Rectilinear grid: every (speed, torque) pair exactly once.
+  const std::vector<double> speeds_rpm = axis_of(map.values("speed_rpm"));
+  const std::vector<double> torques_Nm = axis_of(map.values("torque_Nm"));
+  const size_t ns = speeds_rpm.size(), nt = torques_Nm.size();
+  if (ns < 2 || nt < 2) {
+    throw Error(ErrorCode::kInput, map_path + ": engine map needs at least 2 speeds and 2 torques");
+  }
+  if (torques_Nm.front() < 0) {
+    throw Error(ErrorCode::kInput, map_path + ":" + std::to_string(map.line_numbers[0]) +
+                                       ": engine map torques must be >= 0 N·m (brake torque)");
+  }
+  std::vector<std::vector<double>> z(4, std::vector<double>(ns * nt, 0.0));
+  std::vector<int> seen_line(ns * nt, 0);
+  for (size_t r = 0; r < map.rows.size(); ++r) {
+    const auto& row = map.rows[r];
+    const size_t i = std::lower_bound(speeds_rpm.begin(), speeds_rpm.end(), row[c_speed]) - speeds_rpm.begin();
+    const size_t j = std::lower_bound(torques_Nm.begin(), torques_Nm.end(), row[c_torque]) - torques_Nm.begin();
+    const std::string where = map_path + ":" + std::to_string(map.line_numbers[r]) + ": ";
+    if (seen_line[i * nt + j] != 0) {
+      throw Error(ErrorCode::kInput, where + "duplicate grid point (same speed and torque as line " +
+                                         std::to_string(seen_line[i * nt + j]) + ")");
+    }
+    seen_line[i * nt + j] = map.line_numbers[r];
+    for (int k = 0; k < 4; ++k) {
+      const double v = row[map.column(flow_columns[k])];
+      if (v < 0) {
+        throw Error(ErrorCode::kInput, where + "column '" + flow_columns[k] + "' is " + std::to_string(v) +
+                                           ", flows must be >= 0 g/s");
+      }
+      z[k][i * nt + j] = v;
+    }
+  }
+  for (size_t i = 0; i < ns; ++i) {
+    for (size_t j = 0; j < nt; ++j) {
+      if (seen_line[i * nt + j] == 0) {
+        throw Error(ErrorCode::kInput, map_path + ": incomplete grid: no row for speed " +
+                                           std::to_string(speeds_rpm[i]) + " rpm, torque " +
+                                           std::to_string(torques_Nm[j]) +
+                                           " N·m (the map must hold every speed x torque pair)");
+      }
+    }
+  }
+  std::vector<double> speeds_radps(ns);
+  for (size_t i = 0; i < ns; ++i) speeds_radps[i] = speeds_rpm[i] * kRadpsPerRpm;
+  const std::string what = map_path + ": engine map";
+  p.fuel_gps = Table2D(speeds_radps, torques_Nm, z[0], what.c_str());
+  p.hc_gps = Table2D(speeds_radps, torques_Nm, z[1], what.c_str());
+  p.co_gps = Table2D(speeds_radps, torques_Nm, z[2], what.c_str());
+  p.nox_gps = Table2D(speeds_radps, torques_Nm, z[3], what.c_str());
+
+  const CsvTable wot = read_csv(wot_path, {"speed_rpm", "max_torque_Nm"});
+  std::vector<double> wot_speed_radps = wot.values("speed_rpm");
+  const std::vector<double> wot_torque_Nm = wot.values("max_torque_Nm");
+  for (size_t r = 0; r < wot.rows.size(); ++r) {
+    wot_speed_radps[r] *= kRadpsPerRpm;
+    if (!(wot_torque_Nm[r] > 0)) {
+      throw Error(ErrorCode::kInput, wot_path + ":" + std::to_string(wot.line_numbers[r]) +
+                                         ": max_torque_Nm must be > 0");
+    }
+    if (wot_torque_Nm[r] > torques_Nm.back() * (1 + kWotRelativeTolerance)) {
+      throw Error(ErrorCode::kInput, wot_path + ":" + std::to_string(wot.line_numbers[r]) +
+                                         ": WOT torque " + std::to_string(wot_torque_Nm[r]) +
+                                         " N·m is above the map's top torque " +
+                                         std::to_string(torques_Nm.back()) + " N·m");
+    }
+  }
+  const std::string wot_what = wot_path + ": WOT curve";
+  p.max_torque_Nm = Table1D(wot_speed_radps, wot_torque_Nm, wot_what.c_str());
+
+  p.idle_speed_radps = spec.idle_speed_rpm() * kRadpsPerRpm;
+  p.max_speed_radps = spec.max_speed_rpm() * kRadpsPerRpm;
+  if (!(p.idle_speed_radps < p.max_speed_radps)) {
+    throw Error(ErrorCode::kConfig, "engine: idle_speed_rpm " + std::to_string(spec.idle_speed_rpm()) +
+                                        " must be below max_speed_rpm " + std::to_string(spec.max_speed_rpm()));
+  }
+  // The maps hold their edges outside the grid: the operating range must lie inside them.
+  const double slack_radps = kWotRelativeTolerance * p.max_speed_radps;
+  if (p.idle_speed_radps < speeds_radps.front() - slack_radps ||
+      p.max_speed_radps > speeds_radps.back() + slack_radps ||
+      p.idle_speed_radps < wot_speed_radps.front() - slack_radps ||
+      p.max_speed_radps > wot_speed_radps.back() + slack_radps) {
+    throw Error(ErrorCode::kConfig, "engine: idle..max speed " + std::to_string(spec.idle_speed_rpm()) + ".." +
+                                        std::to_string(spec.max_speed_rpm()) + " rpm must lie inside the map (" +
+                                        std::to_string(speeds_rpm.front()) + ".." +
+                                        std::to_string(speeds_rpm.back()) + " rpm) and the WOT curve");
+  }
+  p.fuel_lhv_J_per_g = spec.fuel_lower_heating_value_j_per_g();
+  p.fuel_density_kg_per_L = spec.fuel_density_kg_per_l();
+  p.fuel_carbon_mass_fraction = spec.fuel_carbon_mass_fraction();
+  p.start_fuel_g = spec.start_fuel_g();
+  p.motoring_fuel_gps_per_radps = spec.motoring_fuel_gps_per_krpm() / (kRpmPerKrpm * kRadpsPerRpm);
+
+  // Candidate speeds: a fine sweep over [idle, max] plus the WOT breakpoints inside it
+  // (max power sits on a breakpoint of the piecewise-linear WOT curve or at an end).
+  std::vector<double> sweep_radps;
+  for (double w = p.idle_speed_radps; w < p.max_speed_radps; w += kSpeedSweepStep_radps) sweep_radps.push_back(w);
+  sweep_radps.push_back(p.max_speed_radps);
+  for (double w : wot_speed_radps) {
+    if (w > p.idle_speed_radps && w < p.max_speed_radps) sweep_radps.push_back(w);
+  }
+  std::sort(sweep_radps.begin(), sweep_radps.end());
+
+  p.max_power_W = 0;
+  for (double w : sweep_radps) p.max_power_W = std::max(p.max_power_W, w * p.max_torque_Nm(w));
+
+  // Best-efficiency line: for each power the feasible speed with the least fuel flow.
+  std::vector<double> power_W, best_speed_radps;
+  const int n_power = static_cast<int>(std::ceil(p.max_power_W / kPowerStep_W));
+  for (int k = 0; k <= n_power; ++k) {
+    const double power = std::min(k * kPowerStep_W, p.max_power_W);
+    if (!power_W.empty() && power <= power_W.back()) break;
+    double best_fuel_gps = INFINITY, best_w = p.max_speed_radps;
+    for (double w : sweep_radps) {
+      const double torque = power / w;
+      if (torque > p.max_torque_Nm(w) * (1 + kWotRelativeTolerance)) continue;
+      const double fuel = engine_flows(p, w, torque).fuel_gps;
+      if (fuel < best_fuel_gps) {
+        best_fuel_gps = fuel;
+        best_w = w;
+      }
+    }
+    power_W.push_back(power);
+    best_speed_radps.push_back(best_w);
+  }
+  p.best_speed_radps_of_power_W = Table1D(power_W, best_speed_radps, "engine best-efficiency line");
+  return p;
+}
+
+double engine_max_torque_Nm(const EngineParams& p, double speed_radps) {
+  const double w = std::clamp(speed_radps, p.idle_speed_radps, p.max_speed_radps);
+  return p.max_torque_Nm(w);
+}
+
+EngineFlows engine_flows(const EngineParams& p, double speed_radps, double torque_Nm) {
+  EngineFlows f;
+  const double w = std::clamp(speed_radps, p.idle_speed_radps, p.max_speed_radps);
+  const double wot_Nm = p.max_torque_Nm(w);
+  // Negative requests are cut to 0 (the map is brake torque >= 0); only a cut at the
+  // WOT curve is reported as wot_limited.
+  double torque = std::max(0.0, torque_Nm);
+  if (torque > wot_Nm) {
+    torque = wot_Nm;
+    f.wot_limited = true;
+  }
+  f.torque_Nm = torque;
+  f.fuel_gps = std::max(p.fuel_gps(w, torque), p.motoring_fuel_gps_per_radps * w);
+  f.hc_gps = p.hc_gps(w, torque);
+  f.co_gps = p.co_gps(w, torque);
+  f.nox_gps = p.nox_gps(w, torque);
+  f.co2_gps = f.fuel_gps * p.fuel_carbon_mass_fraction * kCo2MolarMass_g_per_mol / kCarbonMolarMass_g_per_mol;
+  return f;
+}
+
+}  // namespace phevsim
