@@ -26,6 +26,19 @@ void SummaryBuilder::on_start(const VehicleParams& params, const VehicleState& i
   initial_soc_pct_ = initial.battery.soc_frac * 100.0;
   final_soc_pct_ = initial_soc_pct_;
   fuel_density_g_per_L_ = params.engine.fuel_density_kg_per_L * kGramsPerKg;
+  fuel_lhv_J_per_g_ = params.engine.fuel_lhv_J_per_g;
+  // Best brake efficiency over the fuel map's grid.
+  const Table2D& fuel = params.engine.fuel_gps;
+  best_engine_efficiency_ = 0.0;
+  for (size_t i = 0; i < fuel.x().size(); ++i) {
+    for (size_t j = 0; j < fuel.y().size(); ++j) {
+      const double flow_gps = fuel.z()[i * fuel.y().size() + j];
+      const double power_W = fuel.x()[i] * fuel.y()[j];
+      if (flow_gps > 0 && power_W <= params.engine.max_power_W) {
+        best_engine_efficiency_ = std::max(best_engine_efficiency_, power_W / (flow_gps * fuel_lhv_J_per_g_));
+      }
+    }
+  }
 }
 
 void SummaryBuilder::on_step(const Measurement&, const Command&, const StepRecord& r) {
@@ -122,6 +135,12 @@ results::RunSummary SummaryBuilder::finish(const VehicleParams& params, const Ve
   const double sources = fuel_J_ + chem_J_;
   const double sinks = engine_loss_J_ + gen_loss_J_ + motor_loss_J_ + gear_loss_J_ + battery_loss_J_ + aux_J_ +
                        brake_J_ + road_J_ + kinetic_J_ - unserved_J_;
+  const bool engine_representative = engine_work_J_ > kMinEngineShareForMeanEfficiency * supplied && fuel_J_ > 0;
+  const double engine_eff = engine_representative ? engine_work_J_ / fuel_J_ : best_engine_efficiency_;
+  s.set_mean_engine_efficiency_pct(fuel_J_ > 0 ? 100.0 * engine_work_J_ / fuel_J_ : 0.0);
+  const double correction_g =
+      battery_terminal_J_ / (engine_eff * kNominalElectricPathEfficiency * fuel_lhv_J_per_g_);
+  s.set_fuel_soc_corrected_l_per_100km((fuel_g_ + correction_g) / fuel_density_g_per_L_ * per_100km);
   e->set_residual_pct(std::fabs(sources) > 0 ? 100.0 * (sources - sinks) / std::fabs(sources) : 0.0);
   return s;
 }
@@ -168,6 +187,8 @@ std::string summary_table(const results::RunSummary& s) {
   row("electricity", s.electricity_kwh_per_100km(), "kWh/100 km");
   row("electricity as gasoline (8.9 kWh/L)", s.electricity_gasoline_equivalent_l_per_100km(), "L/100 km");
   row("total gasoline equivalent", s.total_gasoline_equivalent_l_per_100km(), "L/100 km");
+  row("fuel, SOC-corrected (net battery energy", s.fuel_soc_corrected_l_per_100km(), "L/100 km");
+  os << "    charged at the engine's mean efficiency)\n";
   row("CO2", s.co2_g_per_km(), "g/km");
   row("HC", s.hc_g_per_km(), "g/km");
   row("CO", s.co_g_per_km(), "g/km");

@@ -16,6 +16,12 @@ constexpr double kGasolineEquivalent_kWh_per_L = 8.9;
 // could not follow the cycle (the WLTP tolerance is +/- 2 km/h within 1 s).
 constexpr double kFollowToleranceSpeed_kmh = 2.0;
 constexpr double kFollowToleranceTime_s = 1.0;
+// Engine work to battery terminal energy through the generator and its gear, used
+// only to charge a run's net battery energy at the engine's rate.
+constexpr double kNominalElectricPathEfficiency = 0.85;
+// Below this share of the run's drawn energy the engine's own mean efficiency is not
+// representative and its best efficiency is used.
+constexpr double kMinEngineShareForMeanEfficiency = 0.05;
 
 class SummaryBuilder final : public StepObserver {
  public:
@@ -34,6 +40,8 @@ class SummaryBuilder final : public StepObserver {
   double distance_m_ = 0;
   double fuel_g_ = 0, hc_g_ = 0, co_g_ = 0, nox_g_ = 0, co2_g_ = 0;
   double fuel_density_g_per_L_ = 745;
+  double fuel_lhv_J_per_g_ = 43000;
+  double best_engine_efficiency_ = 0.3;
   double battery_terminal_J_ = 0, battery_discharge_J_ = 0, battery_charge_J_ = 0;
   std::array<double, kModeCount> mode_time_s_{};
   uint32_t engine_starts_ = 0;

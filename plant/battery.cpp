@@ -27,6 +27,11 @@ constexpr double kSmallRatio = 1e-8;
 // Wang's Ah-throughput A = cycles x DOD x capacity counts each cycle once; our throughput
 // counts charge and discharge, so half of it enters the ageing law.
 constexpr double kAgeingThroughputPerAbsoluteAh = 0.5;
+// Wang et al. 2011 fitted the law on A123 ANR26650 cells of 2.2 Ah: their Ah-throughput is that
+// cell's. Our cell's throughput is carried over at the same number of equivalent full cycles.
+constexpr double kWangReferenceCellCapacity_Ah = 2.2;
+// Below this throughput ratio the ageing increment uses its 2nd-order series (error ~ ratio^2 / 6 relative).
+constexpr double kAgeingSeriesRatio = 1e-4;
 
 // phi(x) = (1 - exp(-x)) / x: the mean over a step of a unit exponential decay, x = dt/tau >= 0.
 inline double mean_decay(double x, double* decay) {
@@ -433,18 +438,22 @@ BatteryStepResult battery_step(const BatteryParams& p, BatteryState& s, double p
   s.cell_throughput_Ah += cell_ah;
   if (p.ageing_prefactor > 0.0 && cell_ah > 0.0) {
     const double z = p.ageing_exponent;
-    const double k_pct =
-        p.ageing_prefactor * std::exp(-p.ageing_activation_J_per_mol / (kGasConstant_J_per_molK * temperature_before_K));
-    const double d_ah = kAgeingThroughputPerAbsoluteAh * cell_ah;
+    const double log_k = std::log(p.ageing_prefactor) -
+                         p.ageing_activation_J_per_mol / (kGasConstant_J_per_molK * temperature_before_K);
+    const double d_ah = kAgeingThroughputPerAbsoluteAh * cell_ah * kWangReferenceCellCapacity_Ah / p.cell_capacity_Ah;
     const double loss_pct = std::max(0.0, kPercent * (1.0 - s.soh_capacity_frac));
-    double new_loss_pct;
+    double d_loss_pct;
     if (loss_pct > 0.0) {
-      const double ah_equivalent = std::pow(loss_pct / k_pct, 1.0 / z);
-      new_loss_pct = loss_pct + loss_pct * std::expm1(z * std::log1p(d_ah / ah_equivalent));
+      // Throughput that the law needs to reach today's loss, then the exact increment
+      // loss ((1 + r)^z - 1), r = d_ah / ah_equivalent (second-order series when r is small).
+      const double ah_equivalent = std::exp((std::log(loss_pct) - log_k) / z);
+      const double r = d_ah / ah_equivalent;
+      d_loss_pct = (r < kAgeingSeriesRatio) ? loss_pct * z * r * (1.0 + 0.5 * (z - 1.0) * r)
+                                            : loss_pct * std::expm1(z * std::log1p(r));
     } else {
-      new_loss_pct = k_pct * std::pow(d_ah, z);
+      d_loss_pct = std::exp(log_k + z * std::log(d_ah));  // k d_ah^z from a new cell
     }
-    const double d_loss_frac = (new_loss_pct - loss_pct) / kPercent;
+    const double d_loss_frac = d_loss_pct / kPercent;
     s.soh_capacity_frac -= d_loss_frac;
     s.resistance_factor += p.resistance_growth_per_capacity_loss * d_loss_frac;
   }

@@ -22,7 +22,8 @@ results::RunSummary run(const std::string& scenario) {
 TEST(Validation, UddsChargeSustainingFuelWithin15PercentOfEpa) {
   const results::RunSummary s = run("udds_charge_sustaining.pbtxt");
   constexpr double kEpa_L_per_100km = 6.24;
-  EXPECT_NEAR(s.fuel_l_per_100km(), kEpa_L_per_100km, 0.15 * kEpa_L_per_100km);
+  // corrected to zero net battery energy as the EPA test procedure does (SAE J1711)
+  EXPECT_NEAR(s.fuel_soc_corrected_l_per_100km(), kEpa_L_per_100km, 0.15 * kEpa_L_per_100km);
   // charge-sustaining: the SOC ends near where it started
   EXPECT_LT(std::fabs(s.delta_soc_pct()), 3.0);
 }

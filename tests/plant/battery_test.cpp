@@ -339,7 +339,8 @@ TEST(Battery, Soh80GivesEightyPercentCapacityAndBothSohAgree) {
 }
 
 // Ageing: capacity loss of a cycle follows Wang 2011, Q_loss% = B exp(-Ea/(R T)) A^z, with A
-// the Ah of the cycle (cycles x DOD x capacity); resistance rises with the loss.
+// the Ah of the cycle (cycles x DOD x capacity of the 2.2 Ah cell of the law); resistance
+// rises with the loss.
 TEST(Battery, CycleCapacityLossFollowsWangLaw) {
   config::BatterySpec spec = test_spec();
   spec.set_ageing_prefactor(31630.0);
@@ -354,7 +355,8 @@ TEST(Battery, CycleCapacityLossFollowsWangLaw) {
     const double request_W = k < 1800 ? 6e3 : -6e3;
     abs_Ah += std::fabs(battery_step(p, s, request_W, t_K, 1.0).current_A) / kSecondsPerHour_s / kParallel;
   }
-  const double cycle_Ah = 0.5 * abs_Ah;
+  // Wang's A is the Ah of their 2.2 Ah A123 cell: the same equivalent full cycles on ours.
+  const double cycle_Ah = 0.5 * abs_Ah * 2.2 / kCellCapacity_Ah;
   const double expected_loss_pct = 31630.0 * std::exp(-31500.0 / (kGasConstant_J_per_molK * t_K)) *
                                    std::pow(cycle_Ah, 0.55);
   const double loss_pct = 100.0 - soh_capacity_pct(s);
@@ -365,6 +367,29 @@ TEST(Battery, CycleCapacityLossFollowsWangLaw) {
   EXPECT_NEAR(100.0 - soh_resistance_pct(p, s),
               spec.resistance_growth_per_capacity_loss() / (spec.eol_resistance_factor() - 1.0) * loss_pct,
               1e-9 * loss_pct);
+}
+
+// An initial SOH below 100 % continues on the same ageing curve: a pack made at the loss the
+// law gives after A1 and then cycled by A2 ends at the law's loss after A1 + A2.
+TEST(Battery, AgeingFromInitialSohContinuesOnTheWangCurve) {
+  config::BatterySpec spec = test_spec();
+  spec.set_ageing_prefactor(31630.0);
+  spec.set_cooling_conductance_w_per_k(5000.0);
+  const BatteryParams p = params_of(spec);
+  const double t_K = 298.15;
+  const double k_pct = 31630.0 * std::exp(-spec.ageing_activation_j_per_mol() / (kGasConstant_J_per_molK * t_K));
+  const double z = spec.ageing_exponent();
+  const double a1_Ah = 800.0;  // Wang-cell Ah already behind the pack
+  BatteryState s = make_battery_state(p, 70.0, kelvin_to_celsius(t_K), 100.0 - k_pct * std::pow(a1_Ah, z));
+  double abs_Ah = 0.0;
+  for (int k = 0; k < 7200; ++k) {
+    const double request_W = (k / 900) % 2 == 0 ? 12e3 : -12e3;
+    abs_Ah += std::fabs(battery_step(p, s, request_W, t_K, 1.0).current_A) / kSecondsPerHour_s / kParallel;
+  }
+  const double a2_Ah = 0.5 * abs_Ah * 2.2 / kCellCapacity_Ah;
+  const double loss_pct = 100.0 - soh_capacity_pct(s);
+  const double expected_added_pct = k_pct * (std::pow(a1_Ah + a2_Ah, z) - std::pow(a1_Ah, z));
+  EXPECT_NEAR(loss_pct - k_pct * std::pow(a1_Ah, z), expected_added_pct, 0.01 * expected_added_pct);
 }
 
 // (7) Limits: a request above them gives exactly the limit and `limited`; equal is not cut.
