@@ -13,6 +13,9 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Protobuf REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FUZZYLITE REQUIRED IMPORTED_TARGET GLOBAL fuzzylite)
+find_package(Torch REQUIRED)
 
 # Run-time data (cycles, maps, vehicles, scenarios) is read from the source tree
 # unless PHEVSIM_DATA_DIR points elsewhere.

@@ -30,7 +30,7 @@ constexpr double kAgeingThroughputPerAbsoluteAh = 0.5;
 // Wang et al. 2011 fitted the law on A123 ANR26650 cells of 2.2 Ah: their Ah-throughput is that
 // cell's. Our cell's throughput is carried over at the same number of equivalent full cycles.
 constexpr double kWangReferenceCellCapacity_Ah = 2.2;
-// Below this throughput ratio the ageing increment uses its 2nd-order series (error ~ ratio^2 / 6 relative).
+// Below this throughput ratio the ageing increment uses its 2nd-order series (relative error < ratio^2 / 4).
 constexpr double kAgeingSeriesRatio = 1e-4;
 
 // phi(x) = (1 - exp(-x)) / x: the mean over a step of a unit exponential decay, x = dt/tau >= 0.
@@ -80,9 +80,9 @@ OperatingPoint evaluate(const BatteryParams& p, const BatteryState& s, double dt
   const double r_ohm_cell_ohm = p.cell_r_ohm_ohm(soc, temp_K) * s.resistance_factor;
   const double r_diff_cell_ohm = p.cell_r_diff_ohm(soc, temp_K) * s.resistance_factor;
   const double tau_s = p.cell_tau_diff_s(soc, temp_K);
-  op.r_add_ohm = p.connection_resistance_ohm;
-  op.r_ohm_pack_ohm = series_over_parallel * r_ohm_cell_ohm;
-  op.r_ct_pack_ohm = series_over_parallel * p.charge_transfer_fraction * r_ohm_cell_ohm;
+  op.r_add_ohm = p.connection_resistance_ohm;  // eq. 14: dU_add = -I R_add
+  op.r_ohm_pack_ohm = series_over_parallel * r_ohm_cell_ohm;  // eq. 15
+  op.r_ct_pack_ohm = series_over_parallel * p.charge_transfer_fraction * r_ohm_cell_ohm;  // eq. 16
   const double r_series_ohm = op.r_add_ohm + op.r_ohm_pack_ohm + op.r_ct_pack_ohm;
 
   // Coefficients of the pack voltage: just after the current step (start), averaged over the

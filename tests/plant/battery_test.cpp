@@ -383,7 +383,7 @@ TEST(Battery, AgeingFromInitialSohContinuesOnTheWangCurve) {
   BatteryState s = make_battery_state(p, 70.0, kelvin_to_celsius(t_K), 100.0 - k_pct * std::pow(a1_Ah, z));
   double abs_Ah = 0.0;
   for (int k = 0; k < 7200; ++k) {
-    const double request_W = (k / 900) % 2 == 0 ? 12e3 : -12e3;
+    const double request_W = (k / 900) % 2 == 0 ? 4e3 : -4e3;  // ~14 A: heats the pack < 0.02 K
     abs_Ah += std::fabs(battery_step(p, s, request_W, t_K, 1.0).current_A) / kSecondsPerHour_s / kParallel;
   }
   const double a2_Ah = 0.5 * abs_Ah * 2.2 / kCellCapacity_Ah;
