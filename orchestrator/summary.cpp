@@ -135,11 +135,9 @@ results::RunSummary SummaryBuilder::finish(const VehicleParams& params, const Ve
   const double sources = fuel_J_ + chem_J_;
   const double sinks = engine_loss_J_ + gen_loss_J_ + motor_loss_J_ + gear_loss_J_ + battery_loss_J_ + aux_J_ +
                        brake_J_ + road_J_ + kinetic_J_ - unserved_J_;
-  const bool engine_representative = engine_work_J_ > kMinEngineShareForMeanEfficiency * supplied && fuel_J_ > 0;
-  const double engine_eff = engine_representative ? engine_work_J_ / fuel_J_ : best_engine_efficiency_;
   s.set_mean_engine_efficiency_pct(fuel_J_ > 0 ? 100.0 * engine_work_J_ / fuel_J_ : 0.0);
-  const double correction_g =
-      battery_terminal_J_ / (engine_eff * kNominalElectricPathEfficiency * fuel_lhv_J_per_g_);
+  s.set_soc_correction_rate_g_per_kwh(kJ_per_kWh / (best_engine_efficiency_ * kNominalElectricPathEfficiency * fuel_lhv_J_per_g_));
+  const double correction_g = battery_terminal_J_ / kJ_per_kWh * s.soc_correction_rate_g_per_kwh();
   s.set_fuel_soc_corrected_l_per_100km((fuel_g_ + correction_g) / fuel_density_g_per_L_ * per_100km);
   e->set_residual_pct(std::fabs(sources) > 0 ? 100.0 * (sources - sinks) / std::fabs(sources) : 0.0);
   return s;
@@ -188,7 +186,8 @@ std::string summary_table(const results::RunSummary& s) {
   row("electricity as gasoline (8.9 kWh/L)", s.electricity_gasoline_equivalent_l_per_100km(), "L/100 km");
   row("total gasoline equivalent", s.total_gasoline_equivalent_l_per_100km(), "L/100 km");
   row("fuel, SOC-corrected (net battery energy", s.fuel_soc_corrected_l_per_100km(), "L/100 km");
-  os << "    charged at the engine's mean efficiency)\n";
+  std::snprintf(line, sizeof line, "    charged at %.0f g of fuel per kWh)\n", s.soc_correction_rate_g_per_kwh());
+  os << line;
   row("CO2", s.co2_g_per_km(), "g/km");
   row("HC", s.hc_g_per_km(), "g/km");
   row("CO", s.co_g_per_km(), "g/km");

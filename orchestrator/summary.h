@@ -19,9 +19,7 @@ constexpr double kFollowToleranceTime_s = 1.0;
 // Engine work to battery terminal energy through the generator and its gear, used
 // only to charge a run's net battery energy at the engine's rate.
 constexpr double kNominalElectricPathEfficiency = 0.85;
-// Below this share of the run's drawn energy the engine's own mean efficiency is not
-// representative and its best efficiency is used.
-constexpr double kMinEngineShareForMeanEfficiency = 0.05;
+
 
 class SummaryBuilder final : public StepObserver {
  public:

@@ -226,7 +226,8 @@ CellGrid read_cell_grid(const std::string& path, double cell_capacity_Ah, double
   for (size_t i = 0; i < nx; ++i) {
     for (size_t j = 0; j < ny; ++j) {
       if (line_of[i * ny + j] == 0) {
-        throw Error(ErrorCode::kInput, path + ": grid is not complete (needs every soc x temperature_K): no row for soc=" +
+        throw Error(ErrorCode::kInput, path +
+                                           ": grid is not complete (needs every soc x temperature_K): no row for soc=" +
                                            std::to_string(g.soc[i]) + ", temperature_K=" +
                                            std::to_string(g.temperature_K[j]));
       }

@@ -221,7 +221,8 @@ TEST(Battery, EnergyBookkeepingClosesEachStepAndOverRandomProfile) {
     const double dt_s = dts_s[rng() % 4];
     const BatteryLimits lim = battery_limits(p, s, dt_s);
     const double u = unit(rng);
-    const double request_W = (k % 50 == 0) ? 0.0 : 1.2 * u * (u > 0 ? lim.max_discharge_power_W : lim.max_charge_power_W);
+    const double limit_W = u > 0 ? lim.max_discharge_power_W : lim.max_charge_power_W;
+    const double request_W = (k % 50 == 0) ? 0.0 : 1.2 * u * limit_W;
     const BatteryStepResult r = battery_step(p, s, request_W, 300.0, dt_s);
     const double scale_W = std::fabs(r.chemical_power_W) + std::fabs(r.terminal_power_W) + 1.0;
     ASSERT_NEAR(r.chemical_power_W - r.terminal_power_W, losses_W(r), 1e-12 * scale_W) << "step " << k;
