@@ -166,7 +166,8 @@ struct CellGrid {
   std::vector<double> ocv_V, r_ohm_ohm, r_diff_ohm, tau_s;  // row-major [soc][temperature]
 };
 
-CellGrid read_cell_grid(const std::string& path, double cell_capacity_Ah, double charge_transfer_fraction) {
+CellGrid read_cell_grid(const std::string& path, double cell_capacity_Ah, double charge_transfer_fraction,
+                        double resistance_scale) {
   const CsvTable t =
       read_csv(path, {"soc", "temperature_K", "ocv_V", "r0_ohm", "r1_ohm", "tau1_s", "capacity_Ah"});
   const int c_soc = t.column("soc"), c_t = t.column("temperature_K"), c_ocv = t.column("ocv_V");
@@ -216,8 +217,9 @@ CellGrid read_cell_grid(const std::string& path, double cell_capacity_Ah, double
     if (!(r[c_r1] >= 0.0)) throw Error(ErrorCode::kInput, where + "r1_ohm must be >= 0");
     if (!(r[c_tau] > 0.0)) throw Error(ErrorCode::kInput, where + "tau1_s must be > 0");
     if (!(r[c_cap] > 0.0)) throw Error(ErrorCode::kInput, where + "capacity_Ah must be > 0");
-    // R scales as 1/capacity for a cell of the same chemistry and design.
-    const double scale = r[c_cap] / cell_capacity_Ah;
+    // R scales as 1/capacity for a cell of the same chemistry and design, times the
+    // spec's design factor (a power cell against the table's energy cell).
+    const double scale = r[c_cap] / cell_capacity_Ah * resistance_scale;
     g.ocv_V[idx] = r[c_ocv];
     g.r_ohm_ohm[idx] = r[c_r0] * scale / (1.0 + charge_transfer_fraction);
     g.r_diff_ohm[idx] = r[c_r1] * scale;
@@ -269,7 +271,8 @@ BatteryParams make_battery_params(const config::BatterySpec& spec, const std::st
   }
 
   const std::string cell_path = join_path(base_dir, spec.cell_table_file());
-  CellGrid g = read_cell_grid(cell_path, spec.cell_capacity_ah(), spec.charge_transfer_fraction());
+  CellGrid g = read_cell_grid(cell_path, spec.cell_capacity_ah(), spec.charge_transfer_fraction(),
+                              spec.resistance_scale());
   p.cell_ocv_V = Table2D(g.soc, g.temperature_K, std::move(g.ocv_V), cell_path.c_str());
   p.cell_r_ohm_ohm = Table2D(g.soc, g.temperature_K, std::move(g.r_ohm_ohm), cell_path.c_str());
   p.cell_r_diff_ohm = Table2D(g.soc, g.temperature_K, std::move(g.r_diff_ohm), cell_path.c_str());
