@@ -6,10 +6,10 @@
 #include "controller/ev_only.h"
 #include "plant/error.h"
 #include "scenario.pb.h"
+#include "plant/units.h"
 
 namespace phevsim {
 namespace {
-constexpr double kKmhPerMps = 3.6;
 constexpr double kWPerKw = 1e3;
 }  // namespace
 
@@ -33,7 +33,7 @@ std::unique_ptr<EnergyManager> make_energy_manager(const config::ControllerSpec&
     CdcsParams p;
     p.sustain_soc_pct = c.sustain_soc_pct();
     p.sustain_band_pct = c.sustain_band_pct();
-    p.parallel_min_speed_mps = c.parallel_min_speed_kmh() / kKmhPerMps;
+    p.parallel_min_speed_mps = c.parallel_min_speed_kmh() / units::kKmhPerMps;
     p.ev_max_power_W = c.ev_max_power_kw() * kWPerKw;
     p.charge_power_W = c.charge_power_kw() * kWPerKw;
     p.min_engine_on_s = c.min_engine_on_s();

@@ -8,12 +8,11 @@
 #include <google/protobuf/util/json_util.h>
 
 #include "plant/error.h"
+#include "plant/units.h"
 
 namespace phevsim {
 namespace {
-constexpr double kJ_per_kWh = 3.6e6;
 constexpr double kJ_per_MJ = 1e6;
-constexpr double kKmhPerMps = 3.6;
 constexpr double kMetersPerKm = 1000.0;
 constexpr double kGramsPerKg = 1000.0;
 }  // namespace
@@ -54,7 +53,7 @@ void SummaryBuilder::on_step(const Measurement&, const Command&, const StepRecor
   (terminal_J > 0 ? battery_discharge_J_ : battery_charge_J_) += std::fabs(terminal_J);
   mode_time_s_[static_cast<int>(r.mode)] += dt_s_;
   engine_starts_ += r.engine_started ? 1 : 0;
-  const double error_kmh = (r.speed_mps - r.target_speed_mps) * kKmhPerMps;
+  const double error_kmh = (r.speed_mps - r.target_speed_mps) * units::kKmhPerMps;
   speed_error_sq_ += error_kmh * error_kmh;
   speed_error_max_ = std::max(speed_error_max_, std::fabs(error_kmh));
   out_of_tolerance_s_ = std::fabs(error_kmh) > kFollowToleranceSpeed_kmh ? out_of_tolerance_s_ + dt_s_ : 0.0;
@@ -90,7 +89,7 @@ results::RunSummary SummaryBuilder::finish(const VehicleParams& params, const Ve
   s.set_distance_km(km);
   s.set_fuel_l(fuel_g_ / fuel_density_g_per_L_);
   s.set_fuel_l_per_100km(s.fuel_l() * per_100km);
-  s.set_electricity_kwh(battery_terminal_J_ / kJ_per_kWh);
+  s.set_electricity_kwh(battery_terminal_J_ / units::kJoulesPerKwh);
   s.set_electricity_kwh_per_100km(s.electricity_kwh() * per_100km);
   s.set_electricity_gasoline_equivalent_l_per_100km(s.electricity_kwh_per_100km() / kGasolineEquivalent_kWh_per_L);
   s.set_total_gasoline_equivalent_l_per_100km(s.fuel_l_per_100km() + s.electricity_gasoline_equivalent_l_per_100km());
@@ -111,9 +110,9 @@ results::RunSummary SummaryBuilder::finish(const VehicleParams& params, const Ve
   s.set_time_engine_s(mode_time_s_[static_cast<int>(Mode::kEngine)]);
   s.set_engine_starts(engine_starts_);
   s.set_engine_starts_per_km(engine_starts_ * per_km);
-  s.set_engine_work_kwh(engine_work_J_ / kJ_per_kWh);
-  s.set_battery_discharge_kwh(battery_discharge_J_ / kJ_per_kWh);
-  s.set_battery_charge_kwh(battery_charge_J_ / kJ_per_kWh);
+  s.set_engine_work_kwh(engine_work_J_ / units::kJoulesPerKwh);
+  s.set_battery_discharge_kwh(battery_discharge_J_ / units::kJoulesPerKwh);
+  s.set_battery_charge_kwh(battery_charge_J_ / units::kJoulesPerKwh);
   const double supplied = engine_work_J_ + battery_discharge_J_;
   s.set_engine_share_pct(supplied > 0 ? 100.0 * engine_work_J_ / supplied : 0.0);
   s.set_speed_error_rms_kmh(steps_ ? std::sqrt(speed_error_sq_ / static_cast<double>(steps_)) : 0.0);
@@ -136,8 +135,8 @@ results::RunSummary SummaryBuilder::finish(const VehicleParams& params, const Ve
   const double sinks = engine_loss_J_ + gen_loss_J_ + motor_loss_J_ + gear_loss_J_ + battery_loss_J_ + aux_J_ +
                        brake_J_ + road_J_ + kinetic_J_ - unserved_J_;
   s.set_mean_engine_efficiency_pct(fuel_J_ > 0 ? 100.0 * engine_work_J_ / fuel_J_ : 0.0);
-  s.set_soc_correction_rate_g_per_kwh(kJ_per_kWh / (best_engine_efficiency_ * kNominalElectricPathEfficiency * fuel_lhv_J_per_g_));
-  const double correction_g = battery_terminal_J_ / kJ_per_kWh * s.soc_correction_rate_g_per_kwh();
+  s.set_soc_correction_rate_g_per_kwh(units::kJoulesPerKwh / (best_engine_efficiency_ * kNominalElectricPathEfficiency * fuel_lhv_J_per_g_));
+  const double correction_g = battery_terminal_J_ / units::kJoulesPerKwh * s.soc_correction_rate_g_per_kwh();
   s.set_fuel_soc_corrected_l_per_100km((fuel_g_ + correction_g) / fuel_density_g_per_L_ * per_100km);
   e->set_residual_pct(std::fabs(sources) > 0 ? 100.0 * (sources - sinks) / std::fabs(sources) : 0.0);
   return s;

@@ -2,11 +2,10 @@
 
 #include <cinttypes>
 #include <cstdio>
+#include "plant/units.h"
 
 namespace phevsim {
 namespace {
-constexpr double kKmhPerMps = 3.6;
-constexpr double kRpmPerRadps = 60.0 / (2.0 * 3.14159265358979323846);
 constexpr uint64_t kNsPerS = 1000000000ULL;
 constexpr size_t kBytesPerRow = 320;
 }  // namespace
@@ -36,9 +35,9 @@ void TraceWriter::on_step(const Measurement& m, const Command&, const StepRecord
       row, sizeof row,
       "%" PRIu64 ".%09" PRIu64 ",%" PRIu64 ",%.6g,%.6g,%.9g,%.4g,%s,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,"
       "%.6g,%.6g,%.9g,%.6g,%.6g,%.6g,%.9g,%.6g,%.6g,%.6g,%.6g\n",
-      t_ns / kNsPerS, t_ns % kNsPerS, k1, r.target_speed_mps * kKmhPerMps, r.speed_mps * kKmhPerMps, r.distance_m,
+      t_ns / kNsPerS, t_ns % kNsPerS, k1, r.target_speed_mps * units::kKmhPerMps, r.speed_mps * units::kKmhPerMps, r.distance_m,
       r.grade_frac * 100.0, mode_name(r.mode), r.engine_on ? 1 : 0, r.wheel_force_demand_N, r.wheel_force_N,
-      r.friction_brake_N, r.engine_speed_radps * kRpmPerRadps, r.engine_torque_Nm, r.front_motor_torque_Nm,
+      r.friction_brake_N, r.engine_speed_radps * units::kRpmPerRadps, r.engine_torque_Nm, r.front_motor_torque_Nm,
       r.rear_motor_torque_Nm, r.generator_torque_Nm, r.battery.terminal_power_W * 1e-3, r.battery.current_A,
       r.battery.terminal_voltage_V, r.soc_pct, r.battery_temperature_C, r.battery.heat_total_W, r.fuel_g / dt_s,
       cumulative_fuel_g_, r.co2_g / dt_s, r.hc_g / dt_s * 1e3, r.co_g / dt_s * 1e3, r.nox_g / dt_s * 1e3);

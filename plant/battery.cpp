@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "plant/csv.h"
+#include "plant/data_root.h"
 #include "plant/error.h"
 #include "vehicle.pb.h"
 
@@ -135,11 +136,6 @@ OperatingPoint evaluate(const BatteryParams& p, const BatteryState& s, double dt
   op.max_discharge_power_W = std::max(0.0, i_d * (op.e_avg_V - op.r_avg_ohm * i_d));
   op.max_charge_power_W = std::max(0.0, i_c * (op.e_avg_V + op.r_avg_ohm * i_c));
   return op;
-}
-
-std::string join_path(const std::string& base_dir, const std::string& file) {
-  if (file.empty() || file[0] == '/' || base_dir.empty()) return file;
-  return base_dir + "/" + file;
 }
 
 // Resistance share and time-constant factor of each of n branches: tau factors geometric over

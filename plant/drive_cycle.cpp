@@ -10,22 +10,21 @@
 #include "plant/data_root.h"
 #include "plant/error.h"
 #include "plant/table.h"
+#include "plant/units.h"
 
 namespace phevsim {
 namespace {
 
-constexpr double kKmhPerMps = 3.6;
 // Below this speed the vehicle is standing (paper Table 2 stop definition, PROVENANCE.md).
 constexpr double kStandingSpeedKmh = 0.1;
-// Same threshold in m/s. Loaded km/h values are divided by kKmhPerMps exactly as here,
+// Same threshold in m/s. Loaded km/h values are divided by units::kKmhPerMps exactly as here,
 // so a 0.1 km/h sample compares equal to the threshold (moving), as in km/h.
-constexpr double kStandingSpeedMps = kStandingSpeedKmh / kKmhPerMps;
+constexpr double kStandingSpeedMps = kStandingSpeedKmh / units::kKmhPerMps;
 // Steepest accepted road grade (rise over run): ±50 % is far beyond any public road
 // (the steepest are ~35 %), so anything larger is a unit or data error.
 constexpr double kMaxGradeFrac = 0.5;
 constexpr double kPercentPerFraction = 100.0;
 constexpr double kNsPerS = 1e9;
-constexpr double kSecondsPerHour = 3600.0;
 constexpr double kMetresPerKm = 1000.0;
 // Sample spacing of constant-speed cycles.
 constexpr double kConstantCycleSampleStep_s = 1.0;
@@ -68,7 +67,7 @@ DriveCycle load_cycle_csv(const std::string& path) {
   if (has("speed_kmh")) {
     // Standard tables are defined in km/h (0.1 km/h resolution): prefer the original unit.
     speed_column = "speed_kmh";
-    speed_to_mps = 1.0 / kKmhPerMps;
+    speed_to_mps = 1.0 / units::kKmhPerMps;
   } else if (has("speed_mps")) {
     speed_column = "speed_mps";
   } else {
@@ -203,7 +202,7 @@ DriveCycle constant_speed_cycle(double speed_kmh, double duration_s, double ramp
     throw Error(ErrorCode::kInput,
                 "constant-speed cycle: ramp " + number(ramp_mps2) + " m/s^2; allowed: > 0");
   }
-  const double speed_mps = speed_kmh / kKmhPerMps;
+  const double speed_mps = speed_kmh / units::kKmhPerMps;
   const double ramp_end_s = speed_mps / ramp_mps2;
   const auto speed_at = [&](double t_s) { return std::min(speed_mps, ramp_mps2 * t_s); };
 
@@ -259,7 +258,7 @@ DriveCycle repeat_cycle(const DriveCycle& cycle, int times) {
 CycleStats cycle_stats(const DriveCycle& cycle) {
   CycleStats stats;
   const size_t n = cycle.time_s.size();
-  for (double v_mps : cycle.speed_mps) stats.max_speed_kmh = std::max(stats.max_speed_kmh, v_mps * kKmhPerMps);
+  for (double v_mps : cycle.speed_mps) stats.max_speed_kmh = std::max(stats.max_speed_kmh, v_mps * units::kKmhPerMps);
   if (n < 2) return stats;
   stats.total_time_s = cycle.duration_s();
   for (size_t i = 0; i < n; ++i) {
@@ -277,7 +276,7 @@ CycleStats cycle_stats(const DriveCycle& cycle) {
     const double rise_m = cycle.grade_frac[i] * run_m;  // grade_frac[i]: interval ending at i
     (rise_m > 0.0 ? stats.elevation_gain_m : stats.elevation_loss_m) += std::fabs(rise_m);
   }
-  const double to_kmh = kSecondsPerHour / kMetresPerKm;
+  const double to_kmh = units::kSecondsPerHour / kMetresPerKm;
   stats.average_speed_kmh = stats.total_time_s > 0.0 ? stats.distance_m / stats.total_time_s * to_kmh : 0.0;
   stats.average_driving_speed_kmh =
       stats.driving_time_s > 0.0 ? stats.distance_m / stats.driving_time_s * to_kmh : 0.0;

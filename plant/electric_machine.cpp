@@ -5,25 +5,20 @@
 #include <vector>
 
 #include "plant/csv.h"
+#include "plant/data_root.h"
 #include "plant/error.h"
 #include "vehicle.pb.h"
+#include "plant/units.h"
 
 namespace phevsim {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kRadpsPerRpm = 2.0 * kPi / 60.0;
 // Map columns at or below this speed are "standstill": no mechanical power, losses from
 // the copper-loss estimate instead of the efficiency.
 constexpr double kStandstillSpeed_radps = 1e-6;
 // Slack when comparing limits with the map's torque range and speeds with max speed
 // (values written with 7 significant digits).
 constexpr double kRelativeTolerance = 1e-6;
-
-std::string resolve(const std::string& base_dir, const std::string& file) {
-  if (file.empty() || file[0] == '/' || base_dir.empty()) return file;
-  return base_dir + "/" + file;
-}
 
 std::vector<double> axis_of(std::vector<double> values) {
   std::sort(values.begin(), values.end());
@@ -49,9 +44,9 @@ double folded_electrical_power_W(const MachineParams& p, double speed_radps, dou
 
 MachineParams make_machine_params(const config::ElectricMachineSpec& spec, const std::string& base_dir) {
   MachineParams p;
-  p.max_speed_radps = spec.max_speed_rpm() * kRadpsPerRpm;
-  const std::string map_path = resolve(base_dir, spec.map_file());
-  const std::string limits_path = resolve(base_dir, spec.limits_file());
+  p.max_speed_radps = spec.max_speed_rpm() * units::kRadpsPerRpm;
+  const std::string map_path = join_path(base_dir, spec.map_file());
+  const std::string limits_path = join_path(base_dir, spec.limits_file());
 
   // --- limits ----------------------------------------------------------------------
   const CsvTable lim = read_csv(limits_path, {"speed_rpm", "max_torque_Nm", "min_torque_Nm"});
@@ -59,7 +54,7 @@ MachineParams make_machine_params(const config::ElectricMachineSpec& spec, const
   const std::vector<double> lim_max_Nm = lim.values("max_torque_Nm");
   const std::vector<double> lim_min_Nm = lim.values("min_torque_Nm");
   for (size_t r = 0; r < lim.rows.size(); ++r) {
-    lim_speed_radps[r] *= kRadpsPerRpm;
+    lim_speed_radps[r] *= units::kRadpsPerRpm;
     const std::string where = limits_path + ":" + std::to_string(lim.line_numbers[r]) + ": ";
     if (lim_max_Nm[r] < 0) throw Error(ErrorCode::kInput, where + "max_torque_Nm must be >= 0");
     if (lim_min_Nm[r] > 0) throw Error(ErrorCode::kInput, where + "min_torque_Nm must be <= 0 (generating)");
@@ -69,7 +64,7 @@ MachineParams make_machine_params(const config::ElectricMachineSpec& spec, const
   p.max_torque_Nm = Table1D(lim_speed_radps, lim_max_Nm, lim_what.c_str());
   p.min_torque_Nm = Table1D(lim_speed_radps, lim_min_Nm, lim_what.c_str());
   if (lim_speed_radps.back() < p.max_speed_radps * (1 - kRelativeTolerance)) {
-    throw Error(ErrorCode::kInput, limits_path + ": limits end at " + num(lim_speed_radps.back() / kRadpsPerRpm) +
+    throw Error(ErrorCode::kInput, limits_path + ": limits end at " + num(lim_speed_radps.back() / units::kRadpsPerRpm) +
                                        " rpm, below max_speed_rpm " + num(spec.max_speed_rpm()));
   }
 
@@ -124,7 +119,7 @@ MachineParams make_machine_params(const config::ElectricMachineSpec& spec, const
     }
   }
   std::vector<double> speeds_radps(ns);
-  for (size_t i = 0; i < ns; ++i) speeds_radps[i] = speeds_rpm[i] * kRadpsPerRpm;
+  for (size_t i = 0; i < ns; ++i) speeds_radps[i] = speeds_rpm[i] * units::kRadpsPerRpm;
   if (speeds_radps.back() < p.max_speed_radps * (1 - kRelativeTolerance)) {
     throw Error(ErrorCode::kInput, map_path + ": map ends at " + num(speeds_rpm.back()) +
                                        " rpm, below max_speed_rpm " + num(spec.max_speed_rpm()));

@@ -5,29 +5,21 @@
 #include <vector>
 
 #include "plant/csv.h"
+#include "plant/data_root.h"
 #include "plant/error.h"
 #include "vehicle.pb.h"
+#include "plant/units.h"
 
 namespace phevsim {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kRadpsPerRpm = 2.0 * kPi / 60.0;
 constexpr double kRpmPerKrpm = 1000.0;
-// Molar masses, g/mol: CO2 per carbon burned.
-constexpr double kCo2MolarMass_g_per_mol = 44.0095;
-constexpr double kCarbonMolarMass_g_per_mol = 12.011;
 // Best-efficiency line: powers every kPowerStep_W from 0 to max power; candidate
 // speeds every kSpeedSweepStep_radps (about 5 rpm) plus the WOT breakpoints.
 constexpr double kPowerStep_W = 500.0;
 constexpr double kSpeedSweepStep_radps = 0.5;
 // Relative slack when comparing a torque with the WOT curve (rounding of P/w).
 constexpr double kWotRelativeTolerance = 1e-9;
-
-std::string resolve(const std::string& base_dir, const std::string& file) {
-  if (file.empty() || file[0] == '/' || base_dir.empty()) return file;
-  return base_dir + "/" + file;
-}
 
 // Unique sorted values of one column.
 std::vector<double> axis_of(const std::vector<double>& values) {
@@ -41,8 +33,8 @@ std::vector<double> axis_of(const std::vector<double>& values) {
 
 EngineParams make_engine_params(const config::EngineSpec& spec, const std::string& base_dir) {
   EngineParams p;
-  const std::string map_path = resolve(base_dir, spec.map_file());
-  const std::string wot_path = resolve(base_dir, spec.wot_file());
+  const std::string map_path = join_path(base_dir, spec.map_file());
+  const std::string wot_path = join_path(base_dir, spec.wot_file());
   const char* flow_columns[] = {"fuel_gps", "hc_gps", "co_gps", "nox_gps"};
   const CsvTable map =
       read_csv(map_path, {"speed_rpm", "torque_Nm", "fuel_gps", "hc_gps", "co_gps", "nox_gps"});
@@ -92,7 +84,7 @@ EngineParams make_engine_params(const config::EngineSpec& spec, const std::strin
     }
   }
   std::vector<double> speeds_radps(ns);
-  for (size_t i = 0; i < ns; ++i) speeds_radps[i] = speeds_rpm[i] * kRadpsPerRpm;
+  for (size_t i = 0; i < ns; ++i) speeds_radps[i] = speeds_rpm[i] * units::kRadpsPerRpm;
   const std::string what = map_path + ": engine map";
   p.fuel_gps = Table2D(speeds_radps, torques_Nm, z[0], what.c_str());
   p.hc_gps = Table2D(speeds_radps, torques_Nm, z[1], what.c_str());
@@ -103,7 +95,7 @@ EngineParams make_engine_params(const config::EngineSpec& spec, const std::strin
   std::vector<double> wot_speed_radps = wot.values("speed_rpm");
   const std::vector<double> wot_torque_Nm = wot.values("max_torque_Nm");
   for (size_t r = 0; r < wot.rows.size(); ++r) {
-    wot_speed_radps[r] *= kRadpsPerRpm;
+    wot_speed_radps[r] *= units::kRadpsPerRpm;
     if (!(wot_torque_Nm[r] > 0)) {
       throw Error(ErrorCode::kInput, wot_path + ":" + std::to_string(wot.line_numbers[r]) +
                                          ": max_torque_Nm must be > 0");
@@ -118,8 +110,8 @@ EngineParams make_engine_params(const config::EngineSpec& spec, const std::strin
   const std::string wot_what = wot_path + ": WOT curve";
   p.max_torque_Nm = Table1D(wot_speed_radps, wot_torque_Nm, wot_what.c_str());
 
-  p.idle_speed_radps = spec.idle_speed_rpm() * kRadpsPerRpm;
-  p.max_speed_radps = spec.max_speed_rpm() * kRadpsPerRpm;
+  p.idle_speed_radps = spec.idle_speed_rpm() * units::kRadpsPerRpm;
+  p.max_speed_radps = spec.max_speed_rpm() * units::kRadpsPerRpm;
   if (!(p.idle_speed_radps < p.max_speed_radps)) {
     throw Error(ErrorCode::kConfig, "engine: idle_speed_rpm " + std::to_string(spec.idle_speed_rpm()) +
                                         " must be below max_speed_rpm " + std::to_string(spec.max_speed_rpm()));
@@ -139,7 +131,7 @@ EngineParams make_engine_params(const config::EngineSpec& spec, const std::strin
   p.fuel_density_kg_per_L = spec.fuel_density_kg_per_l();
   p.fuel_carbon_mass_fraction = spec.fuel_carbon_mass_fraction();
   p.start_fuel_g = spec.start_fuel_g();
-  p.motoring_fuel_gps_per_radps = spec.motoring_fuel_gps_per_krpm() / (kRpmPerKrpm * kRadpsPerRpm);
+  p.motoring_fuel_gps_per_radps = spec.motoring_fuel_gps_per_krpm() / (kRpmPerKrpm * units::kRadpsPerRpm);
 
   // Candidate speeds: a fine sweep over [idle, max] plus the WOT breakpoints inside it
   // (max power sits on a breakpoint of the piecewise-linear WOT curve or at an end).
@@ -198,7 +190,7 @@ EngineFlows engine_flows(const EngineParams& p, double speed_radps, double torqu
   f.hc_gps = p.hc_gps(w, torque);
   f.co_gps = p.co_gps(w, torque);
   f.nox_gps = p.nox_gps(w, torque);
-  f.co2_gps = f.fuel_gps * p.fuel_carbon_mass_fraction * kCo2MolarMass_g_per_mol / kCarbonMolarMass_g_per_mol;
+  f.co2_gps = f.fuel_gps * p.fuel_carbon_mass_fraction * kCo2PerCarbon_g_per_g;
   return f;
 }
 

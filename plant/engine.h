@@ -11,6 +11,9 @@ namespace config {
 class EngineSpec;
 }
 
+// CO2 formed per gram of carbon burned: molar masses 44.0095 / 12.011 g/mol.
+constexpr double kCo2PerCarbon_g_per_g = 44.0095 / 12.011;
+
 struct EngineParams {
   // Maps over (speed rad/s, brake torque N·m).
   Table2D fuel_gps;

@@ -6,11 +6,11 @@
 #include "plant/data_root.h"
 #include "scenario.pb.h"
 #include "vehicle.pb.h"
+#include "plant/units.h"
 
 namespace phevsim {
 namespace {
 
-constexpr double kKelvinOffset = 273.15;
 constexpr int kBisectionIterations = 30;
 // Relative speed-error integrator freezes when the delivered force falls short by more than this.
 constexpr double kAntiWindupForce_N = 1.0;
@@ -142,7 +142,7 @@ VehicleParams make_vehicle_params(const config::VehicleSpec& v, const std::strin
   p.gear_efficiency = v.driveline().gear_efficiency();
   p.max_brake_force_N = p.mass_kg * v.chassis().max_brake_decel_mps2();
   p.auxiliary_load_W = v.base_auxiliary_load_w() + scenario.auxiliary_load_w();
-  p.ambient_K = scenario.ambient_temperature_c() + kKelvinOffset;
+  p.ambient_K = scenario.ambient_temperature_c() + units::kKelvinOffset;
   p.wind_mps = scenario.wind_speed_mps();
   p.road = make_road_load_params(v.road_load());
   p.driver.kp_N_per_mps = p.equivalent_mass_kg / p.driver.response_time_s;
@@ -174,7 +174,7 @@ Measurement measure(const VehicleParams& p, const VehicleState& s, const Sampled
   m.grade_frac = cycle.grade_frac[k];
   m.distance_m = s.distance_m;
   m.soc_pct = s.battery.soc_frac * 100.0;
-  m.battery_temperature_C = s.battery.temperature_K - kKelvinOffset;
+  m.battery_temperature_C = s.battery.temperature_K - units::kKelvinOffset;
   const BatteryLimits limits = battery_limits(p.battery, s.battery, dt_s);
   m.max_discharge_power_W = limits.max_discharge_power_W;
   m.max_charge_power_W = limits.max_charge_power_W;
@@ -292,7 +292,7 @@ StepRecord advance(const VehicleParams& p, VehicleState& s, const Measurement& m
     r.hc_g = f.hc_gps * dt_s;
     r.co_g = f.co_gps * dt_s;
     r.nox_g = f.nox_gps * dt_s;
-    r.co2_g = r.fuel_g * p.engine.fuel_carbon_mass_fraction * (44.0095 / 12.011);
+    r.co2_g = r.fuel_g * p.engine.fuel_carbon_mass_fraction * kCo2PerCarbon_g_per_g;
     r.engine_torque_Nm = f.torque_Nm;
   }
   const double engine_mech_W = r.engine_torque_Nm * (mode == Mode::kSeries ? engine_speed : w.engine_radps);
@@ -339,7 +339,7 @@ StepRecord advance(const VehicleParams& p, VehicleState& s, const Measurement& m
   r.rear_motor_torque_Nm = split.rear_torque_Nm;
   r.generator_torque_Nm = split.generator_torque_Nm;
   r.soc_pct = s.battery.soc_frac * 100.0;
-  r.battery_temperature_C = s.battery.temperature_K - kKelvinOffset;
+  r.battery_temperature_C = s.battery.temperature_K - units::kKelvinOffset;
   return r;
 }
 

@@ -18,13 +18,13 @@
 #include "plant/csv.h"
 #include "plant/data_root.h"
 #include "plant/error.h"
+#include "plant/units.h"
 
 namespace phevsim {
 namespace {
 
 using ::testing::HasSubstr;
 
-constexpr double kKmhPerMps = 3.6;
 constexpr double kMetresPerKm = 1000.0;
 // PROVENANCE.md tables give km with 3 decimals.
 constexpr double kDistanceTolerance_m = 1.0;
@@ -276,7 +276,7 @@ TEST(LoadCycleCsv, GradeFromAltitudeReproducesTheTsdcGradeColumn) {
   const std::vector<double> file_grade = table.values("grade_frac");
   ASSERT_EQ(derived.grade_frac.size(), file_grade.size());
 
-  constexpr double kStandingSpeedMps = 0.1 / kKmhPerMps;
+  constexpr double kStandingSpeedMps = 0.1 / units::kKmhPerMps;
   // Grades below this are lost in the 0.01 m rounding of rel_altitude_m over ~10 m steps.
   constexpr double kSignificantGradeFrac = 0.005;
   double sum_abs_difference = 0.0;
@@ -309,7 +309,7 @@ TEST(ConstantSpeedCycle, DistanceIsSpeedTimesDurationLessHalfTheRamp) {
   for (const Case c : {Case{50, 600, 1.5}, Case{120, 1800, 1.0}, Case{30, 100.5, 2.0}, Case{36, 3600, 0.4}}) {
     SCOPED_TRACE(c.speed_kmh);
     const DriveCycle cycle = constant_speed_cycle(c.speed_kmh, c.duration_s, c.ramp_mps2);
-    const double speed_mps = c.speed_kmh / kKmhPerMps;
+    const double speed_mps = c.speed_kmh / units::kKmhPerMps;
     const double ramp_s = speed_mps / c.ramp_mps2;
     const double expected_m = speed_mps * (c.duration_s - ramp_s / 2.0);
     const CycleStats stats = cycle_stats(cycle);

@@ -12,28 +12,18 @@
 #include <string>
 
 #include "plant/error.h"
+#include "support/vehicle_files.h"
 #include "vehicle.pb.h"
+#include "plant/units.h"
 
 namespace phevsim {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kRadpsPerRpm = 2.0 * kPi / 60.0;
-constexpr double kKmhPerMps = 3.6;
 // Outlander PHEV 2019 top speed, facts file S3.
 constexpr double kTopSpeed_kmh = 170.0;
 
-const std::string kVehicleDir = std::string(PHEVSIM_SOURCE_DIR) + "/plant/data/vehicles";
-
-config::VehicleSpec load_vehicle(const std::string& file) {
-  std::ifstream in(kVehicleDir + "/" + file);
-  EXPECT_TRUE(in.good()) << file;
-  std::stringstream text;
-  text << in.rdbuf();
-  config::VehicleSpec spec;
-  EXPECT_TRUE(google::protobuf::TextFormat::ParseFromString(text.str(), &spec)) << file;
-  return spec;
-}
+const std::string kVehicleDir = testing::vehicle_dir();
+config::VehicleSpec load_vehicle(const std::string& file) { return testing::load_vehicle_spec(file); }
 
 struct Machine {
   const char* name;
@@ -118,7 +108,7 @@ TEST(ElectricMachine, LimitsAreRatedTorqueThenRatedPower) {
     SCOPED_TRACE(m.name);
     const MachineParams& p = m.params;
     for (double rpm : {0.0, 100.0, 1000.0}) {
-      EXPECT_NEAR(machine_max_torque_Nm(p, rpm * kRadpsPerRpm), m.rated_torque_Nm, 1e-3 * m.rated_torque_Nm);
+      EXPECT_NEAR(machine_max_torque_Nm(p, rpm * units::kRadpsPerRpm), m.rated_torque_Nm, 1e-3 * m.rated_torque_Nm);
     }
     double best_power_W = 0;
     for (double w = 0; w <= p.max_speed_radps; w += 0.5) {
@@ -164,9 +154,9 @@ TEST(ElectricMachine, PowerBeyondReachGivesTheTorqueLimit) {
 
 TEST(ElectricMachine, MaxSpeedsCoverTopSpeedThroughTheDriveline) {
   const config::VehicleSpec v = load_vehicle("outlander_phev_2019.pbtxt");
-  const double wheel_radps = kTopSpeed_kmh / kKmhPerMps / v.chassis().wheel_radius_m();
-  EXPECT_GE(v.front_motor().max_speed_rpm() * kRadpsPerRpm, wheel_radps * v.driveline().front_motor_ratio());
-  EXPECT_GE(v.rear_motor().max_speed_rpm() * kRadpsPerRpm * (1 + 1e-4),
+  const double wheel_radps = kTopSpeed_kmh / units::kKmhPerMps / v.chassis().wheel_radius_m();
+  EXPECT_GE(v.front_motor().max_speed_rpm() * units::kRadpsPerRpm, wheel_radps * v.driveline().front_motor_ratio());
+  EXPECT_GE(v.rear_motor().max_speed_rpm() * units::kRadpsPerRpm * (1 + 1e-4),
             wheel_radps * v.driveline().rear_motor_ratio());
   // The generator turns with the engine; it must reach the engine's max speed.
   EXPECT_GE(v.generator().max_speed_rpm(), v.engine().max_speed_rpm() * v.driveline().engine_to_generator_ratio());
@@ -192,7 +182,7 @@ TEST(ElectricMachine, OneQuadrantMapIsMirroredWithTheSameEfficiency) {
   spec.set_limits_file(lim);
   spec.set_max_speed_rpm(2000);
   const MachineParams p = make_machine_params(spec, "");
-  const double w = 1000 * kRadpsPerRpm;
+  const double w = 1000 * units::kRadpsPerRpm;
   EXPECT_NEAR(machine_electrical_power_W(p, w, 10.0), 10.0 * w / kEfficiency, 1e-9 * 10.0 * w);
   EXPECT_NEAR(machine_electrical_power_W(p, w, -10.0), -10.0 * w * kEfficiency, 1e-9 * 10.0 * w);
 }

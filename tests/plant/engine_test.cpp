@@ -13,15 +13,14 @@
 
 #include "plant/electric_machine.h"
 #include "plant/error.h"
+#include "support/vehicle_files.h"
 #include "vehicle.pb.h"
+#include "plant/units.h"
 
 namespace phevsim {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kRadpsPerRpm = 2.0 * kPi / 60.0;
 constexpr double kWPerkW = 1000.0;
-constexpr double kSecondsPerHour = 3600.0;
 // Paper Table 1 (and facts file S3): 99 kW @ 4500 rpm, 211 N·m @ 4500 rpm.
 constexpr double kPaperMaxPower_W = 99e3;
 constexpr double kPaperMaxTorque_Nm = 211.0;
@@ -31,17 +30,8 @@ constexpr double kPaperRatedSpeed_rpm = 4500.0;
 constexpr double kSourceMaxTorque_Nm = 101.97;
 constexpr double kSourceRatedSpeed_rpm = 4000.0;
 
-const std::string kVehicleDir = std::string(PHEVSIM_SOURCE_DIR) + "/plant/data/vehicles";
-
-config::VehicleSpec load_vehicle(const std::string& file) {
-  std::ifstream in(kVehicleDir + "/" + file);
-  EXPECT_TRUE(in.good()) << file;
-  std::stringstream text;
-  text << in.rdbuf();
-  config::VehicleSpec spec;
-  EXPECT_TRUE(google::protobuf::TextFormat::ParseFromString(text.str(), &spec)) << file;
-  return spec;
-}
+const std::string kVehicleDir = testing::vehicle_dir();
+config::VehicleSpec load_vehicle(const std::string& file) { return testing::load_vehicle_spec(file); }
 
 const EngineParams& engine() {
   static const EngineParams p = make_engine_params(load_vehicle("outlander_phev_2019.pbtxt").engine(), kVehicleDir);
@@ -49,18 +39,18 @@ const EngineParams& engine() {
 }
 
 double bsfc_g_per_kWh(const EngineFlows& f, double speed_radps) {
-  return kSecondsPerHour * f.fuel_gps / (f.torque_Nm * speed_radps / kWPerkW);
+  return units::kSecondsPerHour * f.fuel_gps / (f.torque_Nm * speed_radps / kWPerkW);
 }
 
 TEST(Engine, MaxPowerAndTorqueMatchPaperTable1) {
   const EngineParams& p = engine();
   EXPECT_NEAR(p.max_power_W, kPaperMaxPower_W, 0.02 * kPaperMaxPower_W);
-  const double rated_radps = kPaperRatedSpeed_rpm * kRadpsPerRpm;
+  const double rated_radps = kPaperRatedSpeed_rpm * units::kRadpsPerRpm;
   EXPECT_NEAR(engine_max_torque_Nm(p, rated_radps), kPaperMaxTorque_Nm, 0.005 * kPaperMaxTorque_Nm);
   EXPECT_NEAR(rated_radps * engine_max_torque_Nm(p, rated_radps), kPaperMaxPower_W, 0.02 * kPaperMaxPower_W);
   // Nowhere on the curve more torque or power than Table 1 states.
   for (double rpm = 1000; rpm <= kPaperRatedSpeed_rpm; rpm += 10) {
-    const double w = rpm * kRadpsPerRpm;
+    const double w = rpm * units::kRadpsPerRpm;
     EXPECT_LE(engine_max_torque_Nm(p, w), kPaperMaxTorque_Nm * 1.005) << rpm;
     EXPECT_LE(w * engine_max_torque_Nm(p, w), p.max_power_W * (1 + 1e-9)) << rpm;
   }
@@ -71,7 +61,7 @@ TEST(Engine, MinimumBsfcWithinWotIsTheSourcesAtkinsonFigure) {
   const EngineParams& p = engine();
   double min_bsfc = INFINITY;
   for (double rpm = 1000; rpm <= kPaperRatedSpeed_rpm; rpm += 25) {
-    const double w = rpm * kRadpsPerRpm;
+    const double w = rpm * units::kRadpsPerRpm;
     const double wot = engine_max_torque_Nm(p, w);
     for (double frac = 0.1; frac <= 1.0 + 1e-12; frac += 0.01) {
       const EngineFlows f = engine_flows(p, w, frac * wot);
@@ -93,7 +83,7 @@ TEST(Engine, ScalingPreservesSourceBsfcAtMapPoints) {
   const double torque_scale = kPaperMaxTorque_Nm / kSourceMaxTorque_Nm;
   const double speed_scale = kPaperRatedSpeed_rpm / kSourceRatedSpeed_rpm;
   for (const auto& s : points) {
-    const double w = s.speed_rpm * speed_scale * kRadpsPerRpm;
+    const double w = s.speed_rpm * speed_scale * units::kRadpsPerRpm;
     const EngineFlows f = engine_flows(engine(), w, s.torque_Nm * torque_scale);
     EXPECT_FALSE(f.wot_limited);
     EXPECT_NEAR(bsfc_g_per_kWh(f, w), s.bsfc_g_per_kWh, 0.01 * s.bsfc_g_per_kWh) << s.speed_rpm << " rpm";
@@ -103,7 +93,7 @@ TEST(Engine, ScalingPreservesSourceBsfcAtMapPoints) {
 TEST(Engine, WotLimitIsRespectedAndFlagged) {
   const EngineParams& p = engine();
   for (double rpm : {1000.0, 1700.0, 2600.0, 3900.0, 4500.0}) {
-    const double w = rpm * kRadpsPerRpm;
+    const double w = rpm * units::kRadpsPerRpm;
     const double wot = engine_max_torque_Nm(p, w);
     const EngineFlows over = engine_flows(p, w, wot + 50.0);
     EXPECT_TRUE(over.wot_limited) << rpm;
@@ -122,7 +112,7 @@ TEST(Engine, Co2PerFuelIsGasolineCarbonBalance) {
   const EngineParams& p = engine();
   for (double rpm : {1000.0, 2000.0, 3300.0, 4500.0}) {
     for (double torque : {0.0, 60.0, 150.0}) {
-      const EngineFlows f = engine_flows(p, rpm * kRadpsPerRpm, torque);
+      const EngineFlows f = engine_flows(p, rpm * units::kRadpsPerRpm, torque);
       ASSERT_GT(f.fuel_gps, 0.0);
       EXPECT_NEAR(f.co2_gps / f.fuel_gps, 3.17, 0.02);
     }
@@ -132,7 +122,7 @@ TEST(Engine, Co2PerFuelIsGasolineCarbonBalance) {
 TEST(Engine, FlowsArePhysicalAcrossTheOperatingRange) {
   const EngineParams& p = engine();
   for (double rpm = 1000; rpm <= 4500; rpm += 50) {
-    const double w = rpm * kRadpsPerRpm;
+    const double w = rpm * units::kRadpsPerRpm;
     double previous_fuel = -1;
     for (double torque = 0; torque <= engine_max_torque_Nm(p, w); torque += 5) {
       const EngineFlows f = engine_flows(p, w, torque);
@@ -165,7 +155,7 @@ TEST(Engine, BestEfficiencyLineBurnsLeastFuelForItsPower) {
     ASSERT_LE(best_torque, engine_max_torque_Nm(p, best_w) * (1 + 1e-6)) << power_W;
     const double best_fuel = engine_flows(p, best_w, best_torque).fuel_gps;
     for (double rpm = 1000; rpm <= 4500; rpm += 1) {
-      const double w = rpm * kRadpsPerRpm;
+      const double w = rpm * units::kRadpsPerRpm;
       const double torque = power_W / w;
       if (torque > engine_max_torque_Nm(p, w)) continue;
       // 0.5 %: the line is tabulated every 0.5 kW and interpolated between.

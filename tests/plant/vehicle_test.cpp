@@ -8,7 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "scenario.pb.h"
-#include "support/temp_dir.h"
+#include "support/vehicle_files.h"
 #include "vehicle.pb.h"
 
 namespace phevsim {
@@ -25,11 +25,10 @@ struct Fixture {
 
 Fixture load(double payload_kg = 0, double soc_pct = 80) {
   Fixture f;
-  const std::string path = testing::source_path("plant/data/vehicles/outlander_phev_2019.pbtxt");
-  EXPECT_TRUE(google::protobuf::TextFormat::ParseFromString(testing::read_text(path), &f.spec));
+  f.spec = testing::load_vehicle_spec("outlander_phev_2019.pbtxt");
   f.scenario.set_payload_kg(payload_kg);
   f.scenario.set_initial_soc_pct(soc_pct);
-  f.params = make_vehicle_params(f.spec, testing::source_path("plant/data/vehicles"), f.scenario);
+  f.params = make_vehicle_params(f.spec, testing::vehicle_dir(), f.scenario);
   return f;
 }
 
@@ -49,7 +48,7 @@ TEST(Vehicle, CoastDownDecelerationMatchesTheCoefficients) {
   Fixture f = load();
   const auto& cd = f.spec.road_load().coast_down();
   f.scenario.set_payload_kg(cd.test_mass_kg() - f.spec.chassis().mass_kg());
-  f.params = make_vehicle_params(f.spec, testing::source_path("plant/data/vehicles"), f.scenario);
+  f.params = make_vehicle_params(f.spec, testing::vehicle_dir(), f.scenario);
   VehicleState s = make_vehicle_state(f.params, f.scenario);
   s.speed_mps = 120 / 3.6;
   int checked = 0;
