@@ -16,6 +16,8 @@ find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FUZZYLITE REQUIRED IMPORTED_TARGET GLOBAL fuzzylite)
 find_package(Torch REQUIRED)
+find_package(fastcdr REQUIRED)
+find_package(fastrtps REQUIRED)
 
 # Run-time data (cycles, maps, vehicles, scenarios) is read from the source tree
 # unless PHEVSIM_DATA_DIR points elsewhere.
@@ -25,6 +27,7 @@ add_subdirectory(idl)
 add_subdirectory(plant)
 add_subdirectory(controller)
 add_subdirectory(orchestrator)
+add_subdirectory(services)
 
 include(CTest)
 if(BUILD_TESTING)

@@ -163,6 +163,67 @@ VehicleState make_vehicle_state(const VehicleParams& p, const config::ScenarioSp
   return s;
 }
 
+PowertrainPlan plan_powertrain(const VehicleParams& p, double mean_speed_mps, double demand_N,
+                               double wheel_power_demand_W, const Command& c, double max_discharge_W,
+                               double max_charge_W) {
+  // Resolve the mode against what the clutch allows at this speed.
+  Mode mode = c.mode;
+  if (mode == Mode::kParallel || mode == Mode::kEngine) {
+    const double clutched = clutched_engine_speed_radps(p, mean_speed_mps);
+    if (clutched < p.engine.idle_speed_radps || clutched > p.engine.max_speed_radps) mode = Mode::kSeries;
+  }
+  const double series_speed = std::clamp(c.engine_speed_radps, p.engine.idle_speed_radps, p.engine.max_speed_radps);
+  const Speeds plan = speeds_at(p, mode, mean_speed_mps, series_speed);
+
+  double engine_torque_Nm = 0;
+  if (mode == Mode::kSeries) {
+    const double gen_limit_Nm = -machine_min_torque_Nm(p.generator, plan.generator_radps) *
+                                p.engine_to_generator_ratio / p.gear_efficiency;
+    const double asked = c.mode == Mode::kEngine
+                             ? std::max(0.0, wheel_power_demand_W) / std::max(series_speed, 1.0)
+                             : c.engine_torque_Nm;
+    engine_torque_Nm = std::clamp(asked, 0.0, std::min(engine_max_torque_Nm(p.engine, series_speed), gen_limit_Nm));
+  } else if (mode == Mode::kParallel) {
+    engine_torque_Nm = std::clamp(c.engine_torque_Nm, 0.0, engine_max_torque_Nm(p.engine, plan.engine_radps));
+  } else if (mode == Mode::kEngine) {
+    engine_torque_Nm = std::clamp(machine_torque_for_force_Nm(p, std::max(0.0, demand_N), p.engine_to_wheel_ratio), 0.0,
+                                  engine_max_torque_Nm(p.engine, plan.engine_radps));
+  }
+
+  // Apply the battery's limits: first less engine charging, then less motor torque.
+  Split split = make_split(p, mode, plan, demand_N, engine_torque_Nm, 1.0);
+  if (split.battery_power_W < -max_charge_W && engine_torque_Nm > 0 && mode != Mode::kEngine) {
+    const double t = bisect(engine_torque_Nm, [&](double x) {
+      return make_split(p, mode, plan, demand_N, x, 1.0).battery_power_W >= -max_charge_W;
+    });
+    split = make_split(p, mode, plan, demand_N, t, 1.0);
+  }
+  if (split.battery_power_W < -max_charge_W || split.battery_power_W > max_discharge_W) {
+    const double t = split.engine_torque_Nm;
+    const double scale = bisect(1.0, [&](double x) {
+      const double pw = make_split(p, mode, plan, demand_N, t, x).battery_power_W;
+      return pw >= -max_charge_W && pw <= max_discharge_W;
+    });
+    split = make_split(p, mode, plan, demand_N, t, scale);
+  }
+
+  PowertrainPlan out;
+  out.mode = mode;
+  out.series_engine_speed_radps = series_speed;
+  out.engine_speed_radps = mode == Mode::kEv ? 0.0 : std::max(plan.engine_radps, p.engine.idle_speed_radps);
+  out.engine_torque_Nm = split.engine_torque_Nm;
+  out.front_motor_torque_Nm = split.front_torque_Nm;
+  out.rear_motor_torque_Nm = split.rear_torque_Nm;
+  out.generator_torque_Nm = split.generator_torque_Nm;
+  out.powertrain_force_N = split.powertrain_force_N;
+  out.battery_power_W = split.battery_power_W;
+  if (mode != Mode::kEv) {
+    const EngineFlows f = engine_flows(p.engine, out.engine_speed_radps, split.engine_torque_Nm);
+    out.fuel_gps = f.fuel_gps;
+  }
+  return out;
+}
+
 Measurement measure(const VehicleParams& p, const VehicleState& s, const SampledCycle& cycle, uint64_t k) {
   const double dt_s = static_cast<double>(cycle.step_ns) * 1e-9;
   const uint64_t next = std::min<uint64_t>(k + 1, cycle.steps);
@@ -205,46 +266,12 @@ StepRecord advance(const VehicleParams& p, VehicleState& s, const Measurement& m
   const double demand_N = m.wheel_force_demand_N;
   const double mean_speed_mps = m.wheel_speed_radps * p.wheel_radius_m;
 
-  // Resolve the mode against what the clutch allows at this speed.
-  Mode mode = c.mode;
-  if (mode == Mode::kParallel || mode == Mode::kEngine) {
-    const double clutched = clutched_engine_speed_radps(p, mean_speed_mps);
-    if (clutched < p.engine.idle_speed_radps || clutched > p.engine.max_speed_radps) mode = Mode::kSeries;
-  }
-  const double series_speed = std::clamp(c.engine_speed_radps, p.engine.idle_speed_radps, p.engine.max_speed_radps);
-  const Speeds plan = speeds_at(p, mode, mean_speed_mps, series_speed);
-
-  double engine_torque_Nm = 0;
-  if (mode == Mode::kSeries) {
-    const double gen_limit_Nm = -machine_min_torque_Nm(p.generator, plan.generator_radps) *
-                                p.engine_to_generator_ratio / p.gear_efficiency;
-    const double asked = c.mode == Mode::kEngine
-                             ? std::max(0.0, m.wheel_power_demand_W) / std::max(series_speed, 1.0)
-                             : c.engine_torque_Nm;
-    engine_torque_Nm = std::clamp(asked, 0.0, std::min(engine_max_torque_Nm(p.engine, series_speed), gen_limit_Nm));
-  } else if (mode == Mode::kParallel) {
-    engine_torque_Nm = std::clamp(c.engine_torque_Nm, 0.0, engine_max_torque_Nm(p.engine, plan.engine_radps));
-  } else if (mode == Mode::kEngine) {
-    engine_torque_Nm = std::clamp(machine_torque_for_force_Nm(p, std::max(0.0, demand_N), p.engine_to_wheel_ratio), 0.0,
-                                  engine_max_torque_Nm(p.engine, plan.engine_radps));
-  }
-
-  // Apply the battery's limits: first less engine charging, then less motor torque.
-  Split split = make_split(p, mode, plan, demand_N, engine_torque_Nm, 1.0);
-  if (split.battery_power_W < -m.max_charge_power_W && engine_torque_Nm > 0 && mode != Mode::kEngine) {
-    const double t = bisect(engine_torque_Nm, [&](double x) {
-      return make_split(p, mode, plan, demand_N, x, 1.0).battery_power_W >= -m.max_charge_power_W;
-    });
-    split = make_split(p, mode, plan, demand_N, t, 1.0);
-  }
-  if (split.battery_power_W < -m.max_charge_power_W || split.battery_power_W > m.max_discharge_power_W) {
-    const double t = split.engine_torque_Nm;
-    const double scale = bisect(1.0, [&](double x) {
-      const double pw = make_split(p, mode, plan, demand_N, t, x).battery_power_W;
-      return pw >= -m.max_charge_power_W && pw <= m.max_discharge_power_W;
-    });
-    split = make_split(p, mode, plan, demand_N, t, scale);
-  }
+  const PowertrainPlan planned = plan_powertrain(p, mean_speed_mps, demand_N, m.wheel_power_demand_W, c,
+                                               m.max_discharge_power_W, m.max_charge_power_W);
+  const Mode mode = planned.mode;
+  const double series_speed = planned.series_engine_speed_radps;
+  const Split split{planned.engine_torque_Nm, planned.front_motor_torque_Nm, planned.rear_motor_torque_Nm,
+                    planned.generator_torque_Nm, planned.powertrain_force_N, planned.battery_power_W};
 
   // Friction brakes take what regeneration does not.
   const double powertrain_N = split.powertrain_force_N;

@@ -158,6 +158,26 @@ struct StepRecord {
 
 Measurement measure(const VehicleParams& p, const VehicleState& s, const SampledCycle& cycle, uint64_t k);
 
+// How the powertrain meets a wheel-force demand with a command at a speed, within the
+// battery's terminal power limits: the quasi-static core of advance(), public so that
+// optimisers (ECMS, dynamic programming) cost their options with the plant's own
+// models. Speeds are those of `mean_speed_mps`; no state changes; no allocation.
+struct PowertrainPlan {
+  Mode mode = Mode::kEv;  // delivered (parallel below the clutch range becomes series)
+  double series_engine_speed_radps = 0;
+  double engine_speed_radps = 0;
+  double engine_torque_Nm = 0;
+  double front_motor_torque_Nm = 0;
+  double rear_motor_torque_Nm = 0;
+  double generator_torque_Nm = 0;
+  double powertrain_force_N = 0;  // at the wheels; below demand when a limit binds
+  double battery_power_W = 0;     // terminal, including auxiliaries
+  double fuel_gps = 0;            // engine running at this point (no start cost)
+};
+PowertrainPlan plan_powertrain(const VehicleParams& p, double mean_speed_mps, double demand_N,
+                               double wheel_power_demand_W, const Command& c, double max_discharge_W,
+                               double max_charge_W);
+
 StepRecord advance(const VehicleParams& p, VehicleState& s, const Measurement& m, const Command& c, double dt_s);
 
 // Engine speed when clutched to the front wheels at a road speed.
