@@ -3,7 +3,11 @@
 #include <algorithm>
 
 #include "controller/cdcs.h"
+#include "controller/dp_manager.h"
+#include "controller/ecms.h"
 #include "controller/ev_only.h"
+#include "controller/fuzzy_ml.h"
+#include "controller/soc_predictor.h"
 #include "plant/error.h"
 #include "scenario.pb.h"
 #include "plant/units.h"
@@ -11,6 +15,39 @@
 namespace phevsim {
 namespace {
 constexpr double kWPerKw = 1e3;
+constexpr double kMPerKm = 1e3;
+constexpr double kSecondsPerMinute = 60;
+
+std::unique_ptr<EnergyManager> make_fuzzy_ml(const config::FuzzyMlSpec& c, const VehicleParams& vehicle) {
+  FuzzyMlParams p;
+  // Relative paths are taken as given (the working directory); see the factory's note.
+  p.rules_file = c.has_rules_file() ? c.rules_file() : default_fuzzy_rules_path();
+  p.forecast_interval_s = c.forecast_interval_s();
+  p.route_known = c.route_known();
+  p.declared_trip_distance_m = c.has_declared_trip_distance_km() ? c.declared_trip_distance_km() * kMPerKm : 0.0;
+  p.min_mode_dwell_s = c.min_mode_dwell_s();
+  p.mode_hysteresis = c.mode_hysteresis();
+  p.final_soc_target_pct = c.final_soc_target_pct();
+  p.recent_window_s = c.recent_window_min() * kSecondsPerMinute;
+  p.charge_ceiling_soc_pct = c.charge_ceiling_soc_pct();
+  p.max_charge_power_W = c.max_charge_power_kw() * kWPerKw;
+  p.sustain_gain_W_per_pct = c.sustain_gain_kw_per_pct() * kWPerKw;
+  p.opportunistic_charge_W = c.opportunistic_charge_kw() * kWPerKw;
+  auto forecaster = load_soc_forecaster(c.has_model_file() ? c.model_file() : default_soc_predictor_path());
+  return std::make_unique<FuzzyMlManager>(p, vehicle, std::move(forecaster));
+}
+
+std::unique_ptr<EnergyManager> make_ecms(const config::EcmsSpec& c, const VehicleParams& vehicle) {
+  EcmsParams p;
+  p.initial_equivalence_factor = c.initial_equivalence_factor();
+  p.soc_feedback_gain = c.soc_feedback_gain();
+  p.final_soc_target_pct = c.final_soc_target_pct();
+  p.engine_start_penalty_g = c.engine_start_penalty_g();
+  p.engine_start_horizon_s = c.engine_start_horizon_s();
+  p.series_power_levels = static_cast<int>(c.series_power_levels());
+  p.parallel_torque_levels = static_cast<int>(c.parallel_torque_levels());
+  return std::make_unique<EcmsManager>(p, vehicle);
+}
 }  // namespace
 
 Command series_command(const VehicleParams& v, double engine_power_W) {
@@ -25,7 +62,7 @@ Command parallel_command(const VehicleParams& v, double wheel_speed_radps, doubl
   return Command{Mode::kParallel, speed, std::min(torque, engine_max_torque_Nm(v.engine, speed))};
 }
 
-std::vector<std::string> energy_manager_names() { return {"cdcs", "ev"}; }
+std::vector<std::string> energy_manager_names() { return {"cdcs", "ev", "ecms", "fuzzy_ml", "dp"}; }
 
 std::unique_ptr<EnergyManager> make_energy_manager(const config::ControllerSpec& spec, const VehicleParams& vehicle) {
   if (spec.name() == "cdcs") {
@@ -40,6 +77,9 @@ std::unique_ptr<EnergyManager> make_energy_manager(const config::ControllerSpec&
     return std::make_unique<CdcsManager>(p, vehicle);
   }
   if (spec.name() == "ev") return std::make_unique<EvOnlyManager>();
+  if (spec.name() == "fuzzy_ml") return make_fuzzy_ml(spec.fuzzy_ml(), vehicle);
+  if (spec.name() == "ecms") return make_ecms(spec.ecms(), vehicle);
+  if (spec.name() == "dp") return make_dp_manager(spec.dp(), vehicle);
   std::string valid;
   for (const auto& n : energy_manager_names()) valid += (valid.empty() ? "" : ", ") + n;
   throw Error(ErrorCode::kConfig, "unknown controller '" + spec.name() + "' (valid: " + valid + ")");

@@ -114,6 +114,8 @@ class FuzzyMlManager final : public EnergyManager {
   double soc_pred_pct() const { return soc_pred_pct_; }
   const ModeActivation& activation() const { return activation_; }
   Mode mode() const { return mode_; }
+  // Charging power asked of the engine in the current mode (series: sustain only;
+  // parallel: also the forecast deficit and load-point shifting), W.
   double charge_request_W() const { return charge_W_; }
   FuzzyModeSelector& selector() { return selector_; }
 
@@ -127,7 +129,9 @@ class FuzzyMlManager final : public EnergyManager {
   RouteFeatures route_ahead(const Measurement& m) const;
   void forecast(const Measurement& m);
   bool ev_feasible(const Measurement& m) const;
-  double charge_power_W(const Measurement& m) const;
+  double sustain_charge_W(const Measurement& m) const;
+  double parallel_charge_W(const Measurement& m) const;
+  double ceiling_factor(const Measurement& m) const;
 
   FuzzyMlParams params_;
   const VehicleParams& vehicle_;

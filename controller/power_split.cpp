@@ -21,8 +21,9 @@ constexpr int kSeriesIterations = 3;
 // Regula falsi (Illinois) iterations on the parallel torque; the battery power is
 // piecewise linear in torque, so a few steps are close to exact.
 constexpr int kParallelSolveIterations = 10;
-// A traction shortfall below this is rounding, not a missing capability, N.
-constexpr double kShortfallTolerance_N = 1.0;
+// A traction shortfall below this is not a missing capability (about 0.02 m/s² on a
+// 2.2 t car for one step: the driver's PI absorbs it), N.
+constexpr double kShortfallTolerance_N = 50.0;
 // Engine speed floor when the torque of a power is derived, rad/s (avoids 0/0).
 constexpr double kMinSpeedForTorque_radps = 1.0;
 

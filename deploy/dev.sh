@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Developer entry point: install dependencies, build (Release), then
-#   main   run the main job (the WLTC scenario with the baseline controller)
+#   main   run the main job (the WLTC scenario with the baseline controller, over DDS)
 #   test   run the whole test suite
 #   bench  run the benchmarks
 set -euo pipefail
@@ -11,6 +11,7 @@ BUILD_DIR="${BUILD_DIR:-build}"
 cmake -S . -B "$BUILD_DIR" -G Ninja -DCMAKE_BUILD_TYPE=Release >/dev/null
 cmake --build "$BUILD_DIR" -j"$(nproc)"
 case "$job" in
+  # over DDS: plant, controller and logger as child processes on this host
   main)  "$BUILD_DIR/orchestrator/phevsim" run orchestrator/data/scenarios/wltc_cdcs.pbtxt --out "$BUILD_DIR/out/wltc_cdcs" ;;
   test)  ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)" ;;
   bench) "$BUILD_DIR/tests/phevsim_bench" ;;

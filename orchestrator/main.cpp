@@ -1,11 +1,17 @@
 // phevsim: the command line.
+#include <cstdio>
+#include <cstdlib>
 #include <iostream>
 #include <string>
 #include <vector>
 
 #include "orchestrator/cycle_command.h"
+#include "orchestrator/predictor_command.h"
+#include "orchestrator/rank_command.h"
 #include "orchestrator/run_command.h"
 #include "plant/error.h"
+#include "services/service_common.h"
+#include <spdlog/spdlog.h>
 
 namespace {
 
@@ -17,12 +23,39 @@ const char* kUsage =
     "\n"
     "commands:\n"
     "  run SCENARIO.pbtxt      run one scenario; writes trace.csv and summary.json\n"
+    "  plant                   DDS service: the vehicle of every scenario it is given\n"
+    "  controller              DDS service: the energy manager of every scenario\n"
+    "  logger                  DDS service: writes trace.csv and summary.json of every scenario\n"
     "  cycle list              the drive cycles shipped with phevsim\n"
     "  cycle stats CYCLE...    distance, times, speeds and stops of cycles (paper Table 2)\n"
+    "  predictor dataset|train the EV-mode SOC forecaster: training data, training\n"
+    "  rank CYCLE...           every controller against the dynamic-programming optimum\n"
     "  help                    this text\n"
     "\n"
     "`phevsim COMMAND --help` describes each command. Run-time data (cycles, maps,\n"
     "vehicles) is read from $PHEVSIM_DATA_DIR, else from the source tree.\n";
+
+// Leaves without static destructors: Fast DDS' teardown waits 1-2 s for its own
+// threads after every participant is already deleted (measured), which would be
+// paid by every DDS run and service stop. Output is flushed first.
+[[noreturn]] void leave(int status) {
+  std::cout.flush();
+  std::cerr.flush();
+  std::fflush(nullptr);
+  spdlog::shutdown();
+  std::_Exit(status);
+}
+
+int dispatch(const std::string& command, const std::vector<std::string>& rest) {
+  if (command == "run") return phevsim::run_command(rest);
+  if (command == "cycle") return phevsim::run_cycle_command(rest);
+  if (command == "plant") return phevsim::services::plant_main(rest);
+  if (command == "controller") return phevsim::services::controller_main(rest);
+  if (command == "logger") return phevsim::services::logger_main(rest);
+  if (command == "rank") return phevsim::rank_command(rest);
+  std::cerr << "phevsim: unknown command '" << command << "'\n" << kUsage;
+  return 2;
+}
 
 }  // namespace
 
@@ -35,15 +68,12 @@ int main(int argc, char** argv) {
   const std::string command = args[0];
   const std::vector<std::string> rest(args.begin() + 1, args.end());
   try {
-    if (command == "run") return phevsim::run_command(rest);
-    if (command == "cycle") return phevsim::run_cycle_command(rest);
-    std::cerr << "phevsim: unknown command '" << command << "'\n" << kUsage;
-    return 2;
+    leave(dispatch(command, rest));
   } catch (const phevsim::Error& e) {
     std::cerr << "phevsim: error: " << e.what() << "\n";
-    return e.exit_status();
+    leave(e.exit_status());
   } catch (const std::exception& e) {
     std::cerr << "phevsim: internal error: " << e.what() << "\n";
-    return 70;
+    leave(70);
   }
 }

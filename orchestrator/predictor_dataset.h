@@ -40,10 +40,10 @@ constexpr const char* kSyntheticRouteName = "synthetic";
 
 struct PredictorDatasetOptions {
   uint64_t seed = 1;
-  int segments = 700;          // simulation runs, each on its own route and state
-  int rows_per_segment = 30;   // (start, end) pairs read off each run
+  int segments = 3000;         // simulation runs, each on its own route and state
+  int rows_per_segment = 10;   // (start, end) pairs read off each run
   std::string vehicle_file;    // empty: the 20 kWh car (plant/data/vehicles/outlander_phev_20kwh.pbtxt)
-  int threads = 1;             // runs simulated in parallel; the output does not depend on it
+  int threads = 2;             // runs simulated in parallel; the output does not depend on it
 };
 
 struct PredictorDatasetStats {

@@ -9,6 +9,7 @@
 #include <iostream>
 
 #include "orchestrator/config_loader.h"
+#include "orchestrator/dds_run.h"
 #include "orchestrator/runner.h"
 #include "orchestrator/summary.h"
 #include "orchestrator/trace_writer.h"
@@ -26,12 +27,18 @@ const char* run_usage() {
          "\n"
          "Runs one scenario and writes trace.csv (one row per step, units in the column\n"
          "names) and summary.json into the output folder, then prints the summary table.\n"
-         "Nothing is written unless the run completes.\n"
+         "Nothing is written unless the run completes. By default the run goes over DDS:\n"
+         "the plant, controller and logger services are started as child processes on\n"
+         "this host (shared memory and UDP on 127.0.0.1 only) and stopped at the end.\n"
          "\n"
          "options:\n"
          "  --out DIR       output folder (default: the scenario's output.directory, else ./out)\n"
-         "  --in-process    run plant and controller in this process (the only mode until the\n"
-         "                  DDS services exist)\n"
+         "  --in-process    run plant and controller in this process, without DDS\n"
+         "  --attach        use plant, controller and logger services already running\n"
+         "                  (`phevsim plant`, `phevsim controller`, `phevsim logger`)\n"
+         "  --domain N      DDS domain id (default: $PHEVSIM_DDS_DOMAIN, else 0)\n"
+         "  --group NAME    DDS partition of the services (default: a private one when the\n"
+         "                  services are started by the run, none with --attach)\n"
          "  --no-files      print the summary only; write nothing\n"
          "  --quiet         no progress bar, no table (files are still written)\n"
          "  -h, --help      this text\n"
@@ -55,15 +62,7 @@ void make_directories(const std::string& path) {
 
 results::RunSummary run_scenario(const RunRequest& request) {
   const LoadedScenario scenario = load_scenario(request.scenario_path);
-  Simulation sim = make_simulation(scenario);
   const auto& cycle = scenario.sampled;
-  const double dt_s = static_cast<double>(cycle.step_ns) * 1e-9;
-  SummaryBuilder summary(scenario.spec.name(), cycle.name, scenario.spec.controller().name(), dt_s);
-  const bool trace_on = request.write_files && scenario.spec.output().write_trace();
-  TraceWriter trace(cycle.step_ns, scenario.spec.output().trace_every_n_steps(), trace_on ? cycle.steps : 0);
-  std::vector<StepObserver*> observers{&summary};
-  if (trace_on) observers.push_back(&trace);
-
   const bool show_progress = !request.quiet && ::isatty(STDERR_FILENO);
   const uint64_t every = std::max<uint64_t>(1, cycle.steps / kProgressUpdates);
   auto progress = [&](uint64_t k) {
@@ -71,6 +70,19 @@ results::RunSummary run_scenario(const RunRequest& request) {
     std::fprintf(stderr, "\r  [%-*.*s] %3d%%", kProgressBarWidth, filled,
                  "########################################", static_cast<int>(100 * k / cycle.steps));
   };
+  if (!request.in_process) {
+    const results::RunSummary result =
+        run_scenario_dds(request, scenario, show_progress ? std::function<void(uint64_t)>(progress) : nullptr, every);
+    if (show_progress) std::fprintf(stderr, "\n");
+    return result;
+  }
+  Simulation sim = make_simulation(scenario);
+  const double dt_s = static_cast<double>(cycle.step_ns) * 1e-9;
+  SummaryBuilder summary(scenario.spec.name(), cycle.name, scenario.spec.controller().name(), dt_s);
+  const bool trace_on = request.write_files && scenario.spec.output().write_trace();
+  TraceWriter trace(cycle.step_ns, scenario.spec.output().trace_every_n_steps(), trace_on ? cycle.steps : 0);
+  std::vector<StepObserver*> observers{&summary};
+  if (trace_on) observers.push_back(&trace);
   run_steps(sim, cycle, observers, show_progress ? std::function<void(uint64_t)>(progress) : nullptr, every);
   if (show_progress) std::fprintf(stderr, "\n");
   const results::RunSummary result = summary.finish(sim.params, sim.state);
@@ -86,6 +98,7 @@ results::RunSummary run_scenario(const RunRequest& request) {
 
 int run_command(const std::vector<std::string>& args) {
   RunRequest request;
+  request.in_process = false;  // the command line runs over DDS unless told otherwise
   for (size_t i = 0; i < args.size(); ++i) {
     const std::string& a = args[i];
     if (a == "-h" || a == "--help") {
@@ -95,7 +108,12 @@ int run_command(const std::vector<std::string>& args) {
       if (i + 1 >= args.size()) throw Error(ErrorCode::kConfig, "run: --out needs a folder");
       request.out_dir = args[++i];
     } else if (a == "--in-process") {
-      // The default until the DDS services exist.
+      request.in_process = true;
+    } else if (a == "--attach") {
+      request.attach = true;
+    } else if (a == "--domain" || a == "--group") {
+      if (i + 1 >= args.size()) throw Error(ErrorCode::kConfig, "run: " + a + " needs a value");
+      (a == "--domain" ? request.domain : request.group) = args[++i];
     } else if (a == "--no-files") {
       request.write_files = false;
     } else if (a == "--quiet") {
@@ -109,6 +127,7 @@ int run_command(const std::vector<std::string>& args) {
     }
   }
   if (request.scenario_path.empty()) throw Error(ErrorCode::kConfig, std::string("run: no scenario file\n") + run_usage());
+  if (request.in_process && request.attach) throw Error(ErrorCode::kConfig, "run: --in-process and --attach exclude each other");
   const results::RunSummary s = run_scenario(request);
   if (!request.quiet) std::cout << summary_table(s);
   return 0;

@@ -1,0 +1,351 @@
+#include "controller/fuzzy_ml.h"
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+
+#include <fl/Headers.h>
+
+#include "plant/data_root.h"
+#include "plant/error.h"
+
+namespace phevsim {
+namespace {
+
+constexpr double kKmhPerMps = 3.6;
+constexpr double kWPerKw = 1e3;
+constexpr double kNsPerS = 1e9;
+constexpr double kSecondsPerHour = 3600;
+constexpr double kPercent = 100;
+constexpr double kKelvinOffset = 273.15;
+// Pack voltage for the energy of one SOC point: the cell table at half charge, 25 °C.
+constexpr double kNominalSocFrac = 0.5;
+constexpr double kNominalTemperature_K = 298.15;
+// EV is refused this close to the battery's lowest SOC (the plant would cut the
+// motors there); regeneration is always allowed.
+constexpr double kSocFloorMargin_pct = 1.0;
+// Engine charging fades to zero over this many SOC points below the ceiling.
+constexpr double kCeilingRamp_pct = 3.0;
+// Load-point shifting fades out as the forecast end SOC rises this many points above
+// the final target.
+constexpr double kDeficitBand_pct = 10.0;
+// Remaining time below which the forecast deficit is not turned into a power (the
+// trip is nearly over: the sustain feedback alone acts), s.
+constexpr double kMinRemaining_s = 30.0;
+// Standing below this speed (as the route features count stops).
+constexpr double kStandingSpeed_mps = 0.1 / kKmhPerMps;
+// Recent-past window: one bin per second; too little driven history falls back to a
+// nominal mixed profile (mean speed, PKE and RMS acceleration of a WLTC-like trip).
+constexpr double kBinDuration_s = 1.0;
+constexpr double kMinWindowDistance_m = 200.0;
+constexpr double kNominalMeanSpeed_mps = 46.5 / kKmhPerMps;
+constexpr double kNominalPke_m_per_s2 = 0.3;
+constexpr double kNominalRmsAcceleration_mps2 = 0.5;
+
+const char* const kTermNames[kModeCount] = {"EV", "SERIES", "PARALLEL", "ENGINE"};
+
+[[noreturn]] void bad_rules(const std::string& path, const std::string& what) {
+  throw Error(ErrorCode::kConfig, path + ": fuzzy rule file: " + what);
+}
+
+fl::InputVariable* input_named(fl::Engine& engine, const std::string& path, const char* name) {
+  if (!engine.hasInputVariable(name)) {
+    bad_rules(path, std::string("input variable '") + name +
+                        "' is missing (the inputs are speed_kmh, soc_pct, soc_pred_pct, power_kW)");
+  }
+  return engine.getInputVariable(name);
+}
+
+class ModelForecaster final : public EvSocForecaster {
+ public:
+  explicit ModelForecaster(SocPredictor model) : model_(std::move(model)) {}
+  double predict_end_soc_pct(const PredictorInput& x) const override { return model_.predict_end_soc_pct(x); }
+
+ private:
+  SocPredictor model_;
+};
+
+}  // namespace
+
+std::string default_fuzzy_rules_path() { return join_path(data_root(), kDefaultFuzzyRulesPath); }
+
+std::unique_ptr<EvSocForecaster> load_soc_forecaster(const std::string& model_path) {
+  return std::make_unique<ModelForecaster>(SocPredictor::load(model_path));
+}
+
+// ---------------------------------------------------------------- FuzzyModeSelector
+
+FuzzyModeSelector::FuzzyModeSelector(const std::string& fll_path) : path_(fll_path) {
+  if (!std::ifstream(fll_path)) bad_rules(fll_path, "cannot open the file (missing or unreadable)");
+  // fuzzylite prints rule errors to stdout when logging; we report them ourselves.
+  fl::fuzzylite::setLogging(false);
+  try {
+    engine_.reset(fl::FllImporter().fromFile(fll_path));
+  } catch (const std::exception& e) {
+    bad_rules(fll_path, std::string("fuzzylite cannot read it: ") + e.what());
+  }
+  if (!engine_) bad_rules(fll_path, "fuzzylite returned no engine");
+  // Rules that do not parse are kept unloaded by the importer: find them.
+  for (std::size_t b = 0; b < engine_->numberOfRuleBlocks(); ++b) {
+    const fl::RuleBlock* block = engine_->getRuleBlock(b);
+    for (std::size_t r = 0; r < block->numberOfRules(); ++r) {
+      fl::Rule* rule = block->getRule(r);
+      if (rule->isLoaded()) continue;
+      std::string why = "cannot be loaded";
+      try {
+        rule->load(engine_.get());
+      } catch (const std::exception& e) {
+        why = e.what();
+      }
+      bad_rules(fll_path, "rule " + std::to_string(r + 1) + " '" + rule->getText() + "': " + why);
+    }
+  }
+  std::string status;
+  if (!engine_->isReady(&status)) bad_rules(fll_path, "the engine is not ready:\n" + status);
+  if (rule_count() == 0) bad_rules(fll_path, "no rules");
+  speed_ = input_named(*engine_, fll_path, "speed_kmh");
+  soc_ = input_named(*engine_, fll_path, "soc_pct");
+  soc_pred_ = input_named(*engine_, fll_path, "soc_pred_pct");
+  power_ = input_named(*engine_, fll_path, "power_kW");
+  if (!engine_->hasOutputVariable("mode")) bad_rules(fll_path, "output variable 'mode' is missing");
+  mode_ = engine_->getOutputVariable("mode");
+  for (int i = 0; i < kModeCount; ++i) {
+    if (!mode_->hasTerm(kTermNames[i])) {
+      bad_rules(fll_path, std::string("output 'mode' has no term '") + kTermNames[i] +
+                              "' (the terms are EV, SERIES, PARALLEL, ENGINE)");
+    }
+    terms_[i] = mode_->getTerm(kTermNames[i]);
+  }
+}
+
+FuzzyModeSelector::~FuzzyModeSelector() = default;
+
+std::size_t FuzzyModeSelector::rule_count() const {
+  std::size_t n = 0;
+  for (std::size_t b = 0; b < engine_->numberOfRuleBlocks(); ++b) n += engine_->getRuleBlock(b)->numberOfRules();
+  return n;
+}
+
+std::size_t FuzzyModeSelector::input_count() const { return engine_->numberOfInputVariables(); }
+
+ModeActivation FuzzyModeSelector::evaluate(double speed_kmh, double soc_pct, double soc_pred_pct, double power_kW) {
+  auto set = [](fl::InputVariable* v, double x) { v->setValue(std::clamp(x, v->getMinimum(), v->getMaximum())); };
+  set(speed_, speed_kmh);
+  set(soc_, soc_pct);
+  set(soc_pred_, soc_pred_pct);
+  set(power_, power_kW);
+  engine_->process();
+  ModeActivation a;
+  const fl::Aggregated* out = mode_->fuzzyOutput();
+  double best = 0;
+  for (int i = 0; i < kModeCount; ++i) {
+    const double d = out->activationDegree(terms_[i]);
+    a.degree[i] = std::isfinite(d) ? d : 0.0;
+    if (a.degree[i] > best) {
+      best = a.degree[i];
+      a.best = static_cast<Mode>(i);
+    }
+  }
+  a.crisp = mode_->getValue();
+  return a;
+}
+
+// ---------------------------------------------------------------- FuzzyMlManager
+
+FuzzyMlManager::FuzzyMlManager(const FuzzyMlParams& params, const VehicleParams& vehicle,
+                               std::unique_ptr<EvSocForecaster> forecaster)
+    : params_(params),
+      vehicle_(vehicle),
+      split_(vehicle),
+      selector_(params.rules_file.empty() ? default_fuzzy_rules_path() : params.rules_file),
+      forecaster_(std::move(forecaster)) {
+  if (!forecaster_) throw Error(ErrorCode::kConfig, "fuzzy_ml: no SOC forecaster");
+  const BatteryParams& b = vehicle.battery;
+  const double pack_V = b.series_cells * b.cell_ocv_V(kNominalSocFrac, kNominalTemperature_K);
+  energy_J_per_soc_pct_ = pack_V * b.parallel_cells * b.cell_capacity_Ah * kSecondsPerHour / kPercent;
+  forecast_interval_ns_ = static_cast<uint64_t>(std::llround(params.forecast_interval_s * kNsPerS));
+  if (forecast_interval_ns_ == 0) forecast_interval_ns_ = 1;
+}
+
+void FuzzyMlManager::reset(const TripInfo& trip) {
+  trip_ = trip;
+  route_index_.reset();
+  if (params_.route_known && trip.route != nullptr) route_index_ = std::make_unique<RouteFeatureIndex>(*trip.route);
+  trip_distance_m_ = params_.declared_trip_distance_m > 0 ? params_.declared_trip_distance_m : trip.distance_m;
+  const auto bins = static_cast<std::size_t>(std::ceil(params_.recent_window_s / kBinDuration_s));
+  bins_.assign(std::max<std::size_t>(1, bins), Bin{});
+  bin_index_ = 0;
+  bin_start_ns_ = 0;
+  have_previous_ = false;
+  next_forecast_ns_ = 0;
+  soc_pred_pct_ = 0;
+  remaining_s_ = 0;
+  mode_ = Mode::kEv;
+  mode_since_ns_ = 0;
+  activation_ = ModeActivation{};
+  charge_W_ = 0;
+}
+
+void FuzzyMlManager::record_past(const Measurement& m) {
+  if (have_previous_ && m.time_ns > previous_.time_ns) {
+    const uint64_t bin_ns = static_cast<uint64_t>(kBinDuration_s * kNsPerS);
+    if (m.time_ns - bin_start_ns_ >= bin_ns) {
+      bin_index_ = (bin_index_ + 1) % bins_.size();
+      bins_[bin_index_] = Bin{};
+      bin_start_ns_ = m.time_ns;
+    }
+    Bin& bin = bins_[bin_index_];
+    const double dt_s = static_cast<double>(m.time_ns - previous_.time_ns) / kNsPerS;
+    const double v0 = previous_.speed_mps, v1 = m.speed_mps;
+    const double distance_m = std::max(0.0, m.distance_m - previous_.distance_m);
+    const double a_mps2 = (v1 - v0) / dt_s;
+    const double rise_m = m.grade_frac * distance_m;
+    bin.duration_s += dt_s;
+    bin.distance_m += distance_m;
+    bin.pke_m2ps2 += std::max(0.0, 0.5 * (v1 * v1 - v0 * v0));
+    bin.accel_sq_sum += a_mps2 * a_mps2;
+    bin.samples += 1;
+    bin.stop_time_s += v0 < kStandingSpeed_mps ? dt_s : 0.0;
+    bin.stops += (v0 >= kStandingSpeed_mps && v1 < kStandingSpeed_mps) ? 1.0 : 0.0;
+    bin.gain_m += std::max(0.0, rise_m);
+    bin.loss_m += std::max(0.0, -rise_m);
+    bin.max_speed_mps = std::max(bin.max_speed_mps, v1);
+  } else if (!have_previous_) {
+    bin_start_ns_ = m.time_ns;
+  }
+  previous_ = m;
+  have_previous_ = true;
+}
+
+RouteFeatures FuzzyMlManager::route_ahead(const Measurement& m) const {
+  if (route_index_) {
+    const uint64_t from = trip_.route->step_ns > 0 ? m.time_ns / trip_.route->step_ns : 0;
+    return route_index_->features(from, route_index_->steps());
+  }
+  // Not known: the recent past, stretched to the declared distance still to drive.
+  Bin w;
+  for (const Bin& b : bins_) {
+    w.duration_s += b.duration_s;
+    w.distance_m += b.distance_m;
+    w.pke_m2ps2 += b.pke_m2ps2;
+    w.accel_sq_sum += b.accel_sq_sum;
+    w.samples += b.samples;
+    w.stop_time_s += b.stop_time_s;
+    w.stops += b.stops;
+    w.gain_m += b.gain_m;
+    w.loss_m += b.loss_m;
+    w.max_speed_mps = std::max(w.max_speed_mps, b.max_speed_mps);
+  }
+  RouteFeatures f;
+  f.distance_m = std::max(0.0, trip_distance_m_ - m.distance_m);
+  if (w.distance_m >= kMinWindowDistance_m && w.duration_s > 0) {
+    const double scale = f.distance_m / w.distance_m;
+    f.duration_s = w.duration_s * scale;
+    f.max_speed_mps = w.max_speed_mps;
+    f.stops = w.stops * scale;
+    f.stop_time_s = w.stop_time_s * scale;
+    f.positive_kinetic_energy_m_per_s2 = w.pke_m2ps2 / w.distance_m;
+    f.rms_acceleration_mps2 = w.samples > 0 ? std::sqrt(w.accel_sq_sum / w.samples) : 0.0;
+    f.elevation_gain_m = w.gain_m * scale;
+    f.elevation_loss_m = w.loss_m * scale;
+  } else {
+    f.duration_s = f.distance_m / kNominalMeanSpeed_mps;
+    f.max_speed_mps = std::max(w.max_speed_mps, kNominalMeanSpeed_mps);
+    f.positive_kinetic_energy_m_per_s2 = kNominalPke_m_per_s2;
+    f.rms_acceleration_mps2 = kNominalRmsAcceleration_mps2;
+  }
+  f.mean_speed_mps = f.duration_s > 0 ? f.distance_m / f.duration_s : 0.0;
+  return f;
+}
+
+void FuzzyMlManager::forecast(const Measurement& m) {
+  const RouteFeatures route = route_ahead(m);
+  StateFeatures state;
+  state.soc_pct = m.soc_pct;
+  state.soh_pct = params_.soh_pct;
+  state.battery_temperature_C = m.battery_temperature_C;
+  state.ambient_temperature_C = vehicle_.ambient_K - kKelvinOffset;
+  state.payload_kg = params_.payload_kg;
+  state.auxiliary_load_W = m.auxiliary_load_W;
+  soc_pred_pct_ = forecaster_->predict_end_soc_pct(predictor_input(route, state));
+  remaining_s_ = route.duration_s;
+}
+
+bool FuzzyMlManager::ev_feasible(const Measurement& m) const {
+  if (m.wheel_force_demand_N <= 0) return true;
+  if (m.soc_pct <= vehicle_.battery.min_soc_frac * kPercent + kSocFloorMargin_pct) return false;
+  return split_.evaluate(m, split_.ev()).feasible;
+}
+
+double FuzzyMlManager::sustain_charge_W(const Measurement& m) const {
+  // Charge-sustaining feedback once the SOC itself is below the final target. This is
+  // all that series asks for: charging through engine, generator and battery at low
+  // speed costs more than it saves, so the forecast deficit is made up in parallel.
+  const double sustain_W = params_.sustain_gain_W_per_pct * std::max(0.0, params_.final_soc_target_pct - m.soc_pct);
+  return std::clamp(sustain_W, 0.0, params_.max_charge_power_W) * ceiling_factor(m);
+}
+
+double FuzzyMlManager::ceiling_factor(const Measurement& m) const {
+  return std::clamp((params_.charge_ceiling_soc_pct - m.soc_pct) / kCeilingRamp_pct, 0.0, 1.0);
+}
+
+double FuzzyMlManager::parallel_charge_W(const Measurement& m) const {
+  // The forecast deficit below the final target spread over the time still to drive,
+  // and load-point shifting (the engine at its efficient torque, the surplus stored),
+  // which pays only when the stored energy will replace engine work later, i.e. when
+  // the forecast says the battery will not last the trip: it fades in as SOC_pred
+  // falls from kDeficitBand_pct above the final target to the target.
+  const double deficit_pct = params_.final_soc_target_pct - soc_pred_pct_;
+  const double need_W =
+      deficit_pct > 0 && remaining_s_ > kMinRemaining_s ? deficit_pct * energy_J_per_soc_pct_ / remaining_s_ : 0.0;
+  const double short_factor =
+      std::clamp((params_.final_soc_target_pct + kDeficitBand_pct - soc_pred_pct_) / kDeficitBand_pct, 0.0, 1.0);
+  const double shifting_W = params_.opportunistic_charge_W * short_factor;
+  const double charge_W = std::max({sustain_charge_W(m), std::min(need_W, params_.max_charge_power_W), shifting_W});
+  return charge_W * ceiling_factor(m);
+}
+
+Command FuzzyMlManager::update(const Measurement& m) {
+  if (!route_index_) record_past(m);
+  if (m.time_ns >= next_forecast_ns_) {
+    forecast(m);
+    next_forecast_ns_ = m.time_ns + forecast_interval_ns_;
+  }
+  activation_ = selector_.evaluate(m.speed_mps * kKmhPerMps, m.soc_pct, soc_pred_pct_, m.wheel_power_demand_W / kWPerKw);
+
+  const bool ev_ok = ev_feasible(m);
+  Mode wanted = activation_.degree[static_cast<int>(activation_.best)] > 0 ? activation_.best : mode_;
+  if (wanted == Mode::kEv && !ev_ok) {
+    // The best engine-on mode (series when no rule speaks for one).
+    wanted = Mode::kSeries;
+    double best = 0;
+    for (int i = 1; i < kModeCount; ++i) {
+      if (activation_.degree[i] > best) {
+        best = activation_.degree[i];
+        wanted = static_cast<Mode>(i);
+      }
+    }
+  }
+  const bool forced = mode_ == Mode::kEv && !ev_ok;
+  if (wanted != mode_ && !forced) {
+    const double held_s = static_cast<double>(m.time_ns - mode_since_ns_) / kNsPerS;
+    const bool clear_winner =
+        activation_.degree[static_cast<int>(wanted)] >= activation_.degree[static_cast<int>(mode_)] + params_.mode_hysteresis;
+    if (!clear_winner || held_s < params_.min_mode_dwell_s) wanted = mode_;
+  }
+  if (wanted != mode_) {
+    mode_ = wanted;
+    mode_since_ns_ = m.time_ns;
+  }
+
+  charge_W_ = mode_ == Mode::kSeries ? sustain_charge_W(m) : mode_ == Mode::kParallel ? parallel_charge_W(m) : 0.0;
+  switch (mode_) {
+    case Mode::kEv: return split_.ev();
+    case Mode::kSeries: return split_.series(m, -charge_W_);
+    case Mode::kParallel: return split_.parallel(m, charge_W_);
+    case Mode::kEngine: return split_.engine_only(m);
+  }
+  return split_.ev();
+}
+
+}  // namespace phevsim

@@ -1,0 +1,130 @@
+// `phevsim controller`: the energy manager of every scenario it hosts
+// (docs/dds-interface.md). START builds the manager from the scenario
+// (make_simulation -> make_energy_manager) and resets it with the trip; each valid
+// Measurement(k), in step order, becomes Command(k).
+#include <map>
+#include <memory>
+
+#include <spdlog/spdlog.h>
+
+#include "orchestrator/config_loader.h"
+#include "orchestrator/runner.h"
+#include "phevsim_ddsPubSubTypes.h"
+#include "services/convert.h"
+#include "services/service_common.h"
+
+namespace phevsim::services {
+namespace {
+
+struct HostedController {
+  explicit HostedController(const std::string& path)
+      : scenario(load_scenario(path)), sim(make_simulation(scenario)) {
+    sim.manager->reset(sim.trip);
+  }
+  LoadedScenario scenario;  // sim.trip.route points into it: never moved
+  Simulation sim;
+  uint64_t next_k = 0;
+  bool ready = false;
+};
+
+class ControllerService {
+ public:
+  explicit ControllerService(const ServiceOptions& o)
+      : node_(o.domain_id, "controller", o.group),
+        control_(node_.reader<dds::ScenarioControlPubSubType>(topic::kScenarioControl, TopicKind::kState)),
+        measurement_(node_.reader<dds::VehicleMeasurementPubSubType>(topic::kVehicleMeasurement, TopicKind::kStep)),
+        command_(node_.writer<dds::ControlCommandPubSubType>(topic::kControlCommand, TopicKind::kStep)),
+        status_writer_(node_.writer<dds::ServiceStatusPubSubType>(topic::kServiceStatus, TopicKind::kState)),
+        status_(status_writer_, dds::ROLE_CONTROLLER, "controller") {}
+
+  void serve() {
+    while (!stop_requested()) {
+      node_.inbox().wait_for(std::chrono::milliseconds(kPollPeriod_ms));
+      handle_controls();
+      handle_measurements();
+      announce_ready();
+    }
+  }
+
+ private:
+  void handle_controls() {
+    controls_.clear();
+    control_.drain(controls_);
+    for (const auto& c : controls_) {
+      const std::string id = id_of(c);
+      if (c.action() == dds::CONTROL_START) {
+        if (hosted_.count(id)) continue;
+        try {
+          hosted_[id] = std::make_unique<HostedController>(c.scenario_path().to_string());
+          spdlog::info("hosting {} ({})", id, hosted_[id]->sim.manager->name());
+        } catch (const std::exception& e) {
+          status_.report(id, 0, dds::STATE_FAILED, std::string("controller cannot load the scenario: ") + e.what());
+        }
+      } else if (hosted_.erase(id) > 0) {
+        status_.report(id, c.k(), dds::STATE_STOPPED, "");
+        status_.forget(id);
+        forget_instance(command_, id);
+      }
+    }
+  }
+
+  void handle_measurements() {
+    measurements_.clear();
+    measurement_.drain(measurements_);
+    for (const auto& m : measurements_) {
+      const std::string id = id_of(m);
+      auto it = hosted_.find(id);
+      if (it == hosted_.end()) {
+        spdlog::warn("rejected a measurement of scenario '{}', which this controller does not host", id);
+        continue;
+      }
+      HostedController& h = *it->second;
+      std::string wrong = check_measurement(m);
+      if (wrong.empty() && (!h.ready || m.k() != h.next_k)) {
+        wrong = "wrong step, the controller expects step " + std::to_string(h.next_k);
+      }
+      if (!wrong.empty()) {
+        status_.reject(id, m.k(), "VehicleMeasurement(" + std::to_string(m.k()) + "): " + wrong);
+        continue;
+      }
+      const Command c = h.sim.manager->update(from_dds(m));
+      to_dds(c, h.next_k, command_out_);
+      command_out_.scenario_id(id);
+      if (!command_.write(command_out_)) status_.report(id, h.next_k, dds::STATE_FAILED, "cannot publish Command");
+      ++h.next_k;
+    }
+  }
+
+  void announce_ready() {
+    if (command_.matched_with(node_.peer("plant")) < 1) return;
+    for (auto& [id, h] : hosted_) {
+      if (h->ready) continue;
+      h->ready = true;
+      status_.report(id, 0, dds::STATE_READY, "");
+    }
+  }
+
+  Node node_;
+  Reader<dds::ScenarioControl>& control_;
+  Reader<dds::VehicleMeasurement>& measurement_;
+  Writer<dds::ControlCommand>& command_;
+  Writer<dds::ServiceStatus>& status_writer_;
+  StatusReporter status_;
+  std::map<std::string, std::unique_ptr<HostedController>> hosted_;
+  std::vector<dds::ScenarioControl> controls_;
+  std::vector<dds::VehicleMeasurement> measurements_;
+  dds::ControlCommand command_out_;
+};
+
+}  // namespace
+
+int controller_main(const std::vector<std::string>& args) {
+  ServiceOptions options;
+  if (!parse_service_args(args, "controller", &options)) return 0;
+  install_stop_signal_handlers();
+  ControllerService service(options);
+  service.serve();
+  return 0;
+}
+
+}  // namespace phevsim::services

@@ -1,0 +1,42 @@
+// Conversions between the plant's step contract (plant/vehicle.h) and the DDS topic
+// types (idl/phevsim_dds.idl), and validation on receipt. Doubles travel bit for bit
+// (CDR), so a converted Measurement / Command / StepRecord equals the original.
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include "phevsim_dds.h"
+#include "plant/vehicle.h"
+
+namespace phevsim::services {
+
+// Fills every field but scenario_id.
+void to_dds(const Measurement& m, dds::VehicleMeasurement& out);
+Measurement from_dds(const dds::VehicleMeasurement& in);
+void to_dds(const Command& c, uint64_t k, dds::ControlCommand& out);
+Command from_dds(const dds::ControlCommand& in);
+void to_dds(uint64_t k, uint64_t time_ns, const Command& c, const StepRecord& r, const BatteryState& battery,
+            dds::StepDone& out);
+StepRecord record_from_dds(const dds::StepDone& in);
+Command command_from_dds(const dds::StepDone& in);
+
+// Validation on receipt: "" when the sample may be used, else what is wrong. Step
+// numbers are checked by the receiver, which knows the step it expects.
+// A measurement: every number finite, SOC in 0..100 %, a known mode.
+std::string check_measurement(const dds::VehicleMeasurement& m);
+// A command: a known mode, finite set-points, engine speed in 0 .. kSetPointRangeFactor x
+// the engine's maximum speed and |torque| <= kSetPointRangeFactor x its peak torque
+// (beyond that no sane controller asked for it; the plant limits everything inside).
+constexpr double kSetPointRangeFactor = 2.0;
+std::string check_command(const dds::ControlCommand& c, const EngineParams& engine);
+// A step result: known modes and every number finite.
+std::string check_step_done(const dds::StepDone& s);
+
+// The scenario id of a sample as a std::string.
+template <typename Sample>
+std::string id_of(const Sample& s) {
+  return s.scenario_id().to_string();
+}
+
+}  // namespace phevsim::services

@@ -1,0 +1,75 @@
+// The one place where phevsim sets up DDS (DESIGN §6): participants, QoS, topic
+// names, domain and partition. Every service, the orchestrator, the benchmarks and
+// the tests build their entities through these functions, so the contract written
+// in docs/dds-interface.md is the code below.
+//
+// Default participant (no XML needed): shared memory plus UDPv4 bound to 127.0.0.1
+// only (interface white list), discovery on loopback (initial peers 127.0.0.1): no
+// traffic ever leaves the host. A deployment may replace the participant QoS with a
+// Fast DDS XML profile ($PHEVSIM_DDS_XML, profile $PHEVSIM_DDS_PROFILE; deploy/).
+#pragma once
+
+#include <cstdint>
+#include <string>
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
+#include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+
+namespace phevsim::services {
+
+// Topic names (the public contract, docs/dds-interface.md).
+namespace topic {
+constexpr const char* kScenarioControl = "phevsim/scenario_control";
+constexpr const char* kServiceStatus = "phevsim/service_status";
+constexpr const char* kTick = "phevsim/tick";
+constexpr const char* kVehicleMeasurement = "phevsim/vehicle_measurement";
+constexpr const char* kControlCommand = "phevsim/control_command";
+constexpr const char* kStepDone = "phevsim/step_done";
+constexpr const char* kScenarioSummary = "phevsim/scenario_summary";
+}  // namespace topic
+
+// Sizes of the QoS. max_instances must be sized: Fast DDS' default of 10 keyed
+// instances makes writers block silently (DESIGN §6).
+constexpr int32_t kMaxScenarios = 1024;         // keyed instances per topic
+constexpr int32_t kStepDepth = 8;               // lock-step topics: at most 1-2 samples per scenario in flight
+constexpr int32_t kStateDepth = 8;              // control / status / summary (transient local)
+constexpr int32_t kStepDoneBacklog = 1024;      // StepDone samples a slow logger may lag, per scenario
+constexpr int32_t kBlockingTimeLimit_s = 5;     // a writer blocked this long on a full history fails
+constexpr uint32_t kHeartbeatPeriod_ms = 100;   // bounds the stall after a lost sample
+// Participant liveliness: a process that dies without saying goodbye is dropped by
+// the others after the lease.
+constexpr int32_t kLeaseDuration_ms = 2000;
+constexpr int32_t kLeaseAnnouncement_ms = 400;
+// Participants per domain on one host that initial-peer discovery reaches.
+constexpr uint32_t kMaxLocalParticipants = 32;
+
+// Highest domain id whose well-known UDP ports stay below 65536 (7400 + 250 d + ...).
+constexpr int kMaxDomainId = 232;
+
+// The domain: `flag` when not empty, else $PHEVSIM_DDS_DOMAIN, else 0. Throws
+// Error(kConfig) when not an integer in 0..kMaxDomainId.
+int resolve_domain_id(const std::string& flag);
+
+// Participant names carry the role and the group so that the orchestrator can name a
+// service it lost: "phevsim-plant@run-1234".
+std::string participant_name(const std::string& role, const std::string& group);
+
+// A participant with the loopback default (or the XML profile when configured),
+// listener and mask as given. Throws Error(kRuntime) if Fast DDS refuses.
+eprosima::fastdds::dds::DomainParticipant* create_participant(
+    int domain_id, const std::string& name, eprosima::fastdds::dds::DomainParticipantListener* listener = nullptr);
+// Deletes everything the participant contains, then the participant.
+void destroy_participant(eprosima::fastdds::dds::DomainParticipant* participant);
+
+// The QoS of the three kinds of topic.
+enum class TopicKind {
+  kStep,   // tick, measurement, command: reliable, volatile, keep last kStepDepth
+  kLog,    // step_done: reliable, volatile, keep all (a logger never misses a step)
+  kState,  // scenario_control, service_status, scenario_summary: reliable, transient local
+};
+eprosima::fastdds::dds::DataWriterQos writer_qos(TopicKind kind);
+eprosima::fastdds::dds::DataReaderQos reader_qos(TopicKind kind);
+
+}  // namespace phevsim::services

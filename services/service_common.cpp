@@ -1,0 +1,93 @@
+#include "services/service_common.h"
+
+#include <unistd.h>
+
+#include <csignal>
+#include <iostream>
+
+#include <spdlog/spdlog.h>
+
+#include "plant/error.h"
+
+namespace phevsim::services {
+namespace {
+volatile std::sig_atomic_t g_stop = 0;
+void on_stop_signal(int) { g_stop = 1; }
+}  // namespace
+
+const char* service_usage() {
+  return "options:\n"
+         "  --domain N      DDS domain id (default: $PHEVSIM_DDS_DOMAIN, else 0)\n"
+         "  --group NAME    DDS partition shared with the orchestrator (default: none)\n"
+         "  --verbose       log every scenario started and stopped\n"
+         "Serves any number of scenarios (keyed by scenario id) until SIGINT or SIGTERM.\n"
+         "Traffic stays on this host (shared memory and UDP on 127.0.0.1) unless\n"
+         "$PHEVSIM_DDS_XML names a Fast DDS profiles file (see deploy/).\n";
+}
+
+bool parse_service_args(const std::vector<std::string>& args, const char* role, ServiceOptions* out) {
+  std::string domain;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    if (a == "-h" || a == "--help") {
+      std::cout << "usage: phevsim " << role << " [options]\n\n" << service_usage();
+      return false;
+    } else if (a == "--domain" || a == "--group") {
+      if (i + 1 >= args.size()) throw Error(ErrorCode::kConfig, std::string(role) + ": " + a + " needs a value");
+      (a == "--domain" ? domain : out->group) = args[++i];
+    } else if (a == "--verbose") {
+      out->verbose = true;
+    } else {
+      throw Error(ErrorCode::kConfig, std::string(role) + ": unknown option '" + a + "'\n" + service_usage());
+    }
+  }
+  out->domain_id = resolve_domain_id(domain);
+  spdlog::set_level(out->verbose ? spdlog::level::info : spdlog::level::warn);
+  spdlog::set_pattern(std::string("[%H:%M:%S.%e] [") + role + " " + std::to_string(::getpid()) + "] [%l] %v");
+  return true;
+}
+
+void install_stop_signal_handlers() {
+  struct sigaction action {};
+  action.sa_handler = on_stop_signal;
+  sigemptyset(&action.sa_mask);
+  ::sigaction(SIGINT, &action, nullptr);
+  ::sigaction(SIGTERM, &action, nullptr);
+}
+
+bool stop_requested() { return g_stop != 0; }
+
+StatusReporter::StatusReporter(Writer<dds::ServiceStatus>& writer, dds::ServiceRole role, const char* role_name)
+    : writer_(writer), role_(role), role_name_(role_name) {}
+
+void StatusReporter::report(const std::string& scenario_id, uint64_t k, dds::ServiceState state,
+                            const std::string& detail) {
+  sample_.scenario_id(scenario_id);
+  sample_.role(role_);
+  sample_.k(k);
+  sample_.state(state);
+  sample_.pid(static_cast<int32_t>(::getpid()));
+  sample_.detail(detail.substr(0, dds::kDetailMaxLength));
+  if (!writer_.write(sample_)) spdlog::error("cannot publish the status of {}", scenario_id);
+  if (state == dds::STATE_FAILED) spdlog::error("{}: {}", scenario_id, detail);
+}
+
+void StatusReporter::reject(const std::string& scenario_id, uint64_t k, const std::string& what) {
+  const uint32_t n = ++rejects_[scenario_id];
+  if (n > kMaxRejectReports) return;
+  const std::string detail = std::string(role_name_) + " rejected " + what + (n == kMaxRejectReports ? " (further rejections not reported)" : "");
+  spdlog::warn("{} (scenario '{}', step {})", detail, scenario_id, k);
+  report(scenario_id, k, dds::STATE_REJECTED, detail);
+}
+
+void StatusReporter::forget(const std::string& scenario_id) {
+  rejects_.erase(scenario_id);
+  for (auto role : {role_}) {
+    dds::ServiceStatus key;
+    key.scenario_id(scenario_id);
+    key.role(role);
+    writer_.entity->unregister_instance(&key, eprosima::fastrtps::rtps::InstanceHandle_t());
+  }
+}
+
+}  // namespace phevsim::services

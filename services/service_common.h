@@ -1,0 +1,69 @@
+// What the plant, controller and logger services share: the command line, the stop
+// signals, status reports with a rate limit, and the scenario ids.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "phevsim_dds.h"
+#include "services/node.h"
+
+namespace phevsim::services {
+
+struct ServiceOptions {
+  int domain_id = 0;
+  std::string group;     // DDS partition ("" = default partition)
+  bool verbose = false;  // info-level log on stderr (default: warnings and errors)
+};
+
+// Parses `[--domain N] [--group NAME] [--verbose]` for `phevsim ROLE`; throws
+// Error(kConfig) on anything else. Returns false when --help was printed.
+bool parse_service_args(const std::vector<std::string>& args, const char* role, ServiceOptions* out);
+const char* service_usage();
+
+// SIGINT / SIGTERM set a flag the service loop polls (Fast DDS installs no handler;
+// a clean exit removes the participant's shared-memory segments).
+void install_stop_signal_handlers();
+bool stop_requested();
+
+// How often a waiting loop looks at the stop flag when nothing arrives.
+constexpr int kPollPeriod_ms = 100;
+// Rejected samples reported per scenario (the rest are only counted).
+constexpr uint32_t kMaxRejectReports = 20;
+
+// Publishes ServiceStatus samples of one role and logs them.
+class StatusReporter {
+ public:
+  StatusReporter(Writer<dds::ServiceStatus>& writer, dds::ServiceRole role, const char* role_name);
+  void report(const std::string& scenario_id, uint64_t k, dds::ServiceState state, const std::string& detail);
+  // A rejected sample: logged and published for the first kMaxRejectReports of a scenario.
+  void reject(const std::string& scenario_id, uint64_t k, const std::string& what);
+  // Frees the writer's instance of a finished scenario.
+  void forget(const std::string& scenario_id);
+
+ private:
+  Writer<dds::ServiceStatus>& writer_;
+  dds::ServiceRole role_;
+  const char* role_name_;
+  dds::ServiceStatus sample_;
+  std::map<std::string, uint32_t> rejects_;
+};
+
+// Frees a keyed writer's instance of a finished scenario (instances are bounded by
+// kMaxScenarios).
+template <typename T>
+void forget_instance(Writer<T>& writer, const std::string& scenario_id) {
+  T key;
+  key.scenario_id(scenario_id);
+  writer.entity->unregister_instance(&key, eprosima::fastrtps::rtps::InstanceHandle_t());
+}
+
+// Entry points of `phevsim plant`, `phevsim controller`, `phevsim logger`: serve
+// until SIGINT / SIGTERM. Return the exit status.
+int plant_main(const std::vector<std::string>& args);
+int controller_main(const std::vector<std::string>& args);
+int logger_main(const std::vector<std::string>& args);
+
+}  // namespace phevsim::services

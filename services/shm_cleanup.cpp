@@ -1,0 +1,85 @@
+#include "services/shm_cleanup.h"
+
+#include <dirent.h>
+#include <fcntl.h>
+#include <sys/file.h>
+#include <unistd.h>
+
+#include <cstring>
+
+namespace phevsim::services {
+namespace {
+constexpr const char* kShmDir = "/dev/shm/";
+constexpr const char* kPrefix = "fastrtps_";
+constexpr const char* kSemPrefix = "sem.fastrtps_";
+constexpr const char* kPortPrefix = "fastrtps_port";
+
+bool starts_with(const std::string& s, const std::string& p) { return s.compare(0, p.size(), p) == 0; }
+bool ends_with(const std::string& s, const std::string& e) {
+  return s.size() >= e.size() && s.compare(s.size() - e.size(), e.size(), e) == 0;
+}
+
+// True when nobody holds a lock on the file (its owner is gone).
+bool unlocked(const std::string& name) {
+  const std::string path = kShmDir + name;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return false;
+  const bool free = ::flock(fd, LOCK_EX | LOCK_NB) == 0;
+  if (free) ::flock(fd, LOCK_UN);
+  ::close(fd);
+  return free;
+}
+}  // namespace
+
+std::set<std::string> fastdds_shm_files() {
+  std::set<std::string> names;
+  DIR* dir = ::opendir(kShmDir);
+  if (dir == nullptr) return names;
+  while (dirent* e = ::readdir(dir)) {
+    const std::string name = e->d_name;
+    if (starts_with(name, kPrefix) || starts_with(name, kSemPrefix)) names.insert(name);
+  }
+  ::closedir(dir);
+  return names;
+}
+
+std::vector<std::string> zombie_shm_files(const std::set<std::string>& keep) {
+  const std::set<std::string> now = fastdds_shm_files();
+  // Segments: fastrtps_<16 chars> with lock fastrtps_<16 chars>_el; ports:
+  // fastrtps_port<N> with locks _el and / or _sl and a mutex sem.fastrtps_port<N>_mutex.
+  // A base is a zombie when every lock file it has is free.
+  // A port file with no lock file at all has no listener left either (its owner
+  // removed the lock on exit while a sender still had the port open).
+  std::set<std::string> bases;
+  for (const auto& name : now) {
+    if (starts_with(name, kPrefix) && (ends_with(name, "_el") || ends_with(name, "_sl"))) {
+      bases.insert(name.substr(0, name.size() - 3));
+    } else if (starts_with(name, kPortPrefix) &&
+               name.find_first_not_of("0123456789", std::strlen(kPortPrefix)) == std::string::npos) {
+      bases.insert(name);
+    }
+  }
+  std::set<std::string> zombies;
+  for (const auto& base : bases) {
+    if (keep.count(base) || keep.count(base + "_el") || keep.count(base + "_sl")) continue;
+    bool in_use = false;
+    for (const char* suffix : {"_el", "_sl"}) {
+      if (now.count(base + suffix) && !unlocked(base + suffix)) in_use = true;
+    }
+    if (in_use) continue;
+    for (const std::string& f : {base, base + "_el", base + "_sl", "sem." + base + "_mutex"}) {
+      if (now.count(f)) zombies.insert(f);
+    }
+  }
+  return {zombies.begin(), zombies.end()};
+}
+
+std::vector<std::string> remove_zombie_shm_files(const std::set<std::string>& keep) {
+  std::vector<std::string> removed;
+  for (const auto& name : zombie_shm_files(keep)) {
+    if (::unlink((kShmDir + name).c_str()) == 0) removed.push_back(name);
+  }
+  return removed;
+}
+
+}  // namespace phevsim::services

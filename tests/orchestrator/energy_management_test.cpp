@@ -1,0 +1,136 @@
+// Whole runs of the energy managers beyond the baseline (fuzzy_ml, ecms) with the
+// real plant: the cycle is followed, energy is conserved, the SOC stays in the
+// battery's window, and the managers behave as their design says over a trip.
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <functional>
+
+#include <gtest/gtest.h>
+
+#include "controller/soc_predictor.h"
+#include "orchestrator/config_loader.h"
+#include "orchestrator/runner.h"
+#include "orchestrator/summary.h"
+#include "support/temp_dir.h"
+
+namespace phevsim {
+namespace {
+
+struct Outcome {
+  results::RunSummary summary;
+  double min_soc_pct = 100, max_soc_pct = 0;
+};
+
+class SocRange final : public StepObserver {
+ public:
+  void on_step(const Measurement&, const Command&, const StepRecord& r) override {
+    lo = std::min(lo, r.soc_pct);
+    hi = std::max(hi, r.soc_pct);
+  }
+  double lo = 100, hi = 0;
+};
+
+Outcome run(const std::string& scenario_file, const std::function<void(config::ScenarioSpec*)>& edit = {}) {
+  LoadedScenario s = load_scenario(testing::source_path("orchestrator/data/scenarios/" + scenario_file));
+  if (edit) {
+    edit(&s.spec);
+    s.cycle = resolve_cycle(s.spec.cycle(), parent_dir(s.path));
+    s.sampled = sample_cycle(s.cycle, s.spec.step_ns());
+  }
+  Simulation sim = make_simulation(s);
+  SummaryBuilder summary(s.spec.name(), s.sampled.name, s.spec.controller().name(), s.spec.step_ns() * 1e-9);
+  SocRange soc;
+  run_steps(sim, s.sampled, {&summary, &soc});
+  return Outcome{summary.finish(sim.params, sim.state), soc.lo, soc.hi};
+}
+
+bool model_shipped() { return static_cast<bool>(std::ifstream(default_soc_predictor_path())); }
+
+void expect_sound(const Outcome& r, const std::string& what) {
+  EXPECT_LT(r.summary.speed_error_rms_kmh(), 1.0) << what;
+  EXPECT_FALSE(r.summary.cycle_not_followed()) << what;
+  EXPECT_LT(std::fabs(r.summary.energy().residual_pct()), 0.5) << what;
+  EXPECT_NEAR(r.summary.energy().unserved_battery_mj(), 0.0, 1e-3) << what;
+  EXPECT_GE(r.min_soc_pct, 10.0 - 1e-9) << what;  // the 2019 car's battery window
+  EXPECT_LE(r.max_soc_pct, 95.0 + 1e-9) << what;
+  EXPECT_GE(r.summary.final_soc_pct(), 10.0) << what;
+  EXPECT_LE(r.summary.final_soc_pct(), 95.0) << what;
+}
+
+TEST(EnergyManagement, EcmsFollowsWltcAndConservesEnergy) {
+  for (double soc : {90.0, 50.0, 25.0}) {
+    const Outcome r = run("wltc_ecms.pbtxt", [&](config::ScenarioSpec* s) { s->set_initial_soc_pct(soc); });
+    expect_sound(r, "ecms from " + std::to_string(soc));
+  }
+}
+
+TEST(EnergyManagement, FuzzyMlFollowsWltcAndConservesEnergy) {
+  if (!model_shipped()) GTEST_SKIP() << "no trained forecaster at " << default_soc_predictor_path();
+  for (double soc : {90.0, 50.0, 25.0}) {
+    const Outcome r = run("wltc_fuzzy_ml.pbtxt", [&](config::ScenarioSpec* s) { s->set_initial_soc_pct(soc); });
+    expect_sound(r, "fuzzy_ml from " + std::to_string(soc));
+  }
+}
+
+// Route not known: the forecaster works from the recent past and the declared
+// distance; the run is as sound.
+TEST(EnergyManagement, FuzzyMlWithoutRouteIsSound) {
+  if (!model_shipped()) GTEST_SKIP() << "no trained forecaster";
+  const Outcome r = run("wltc_fuzzy_ml.pbtxt", [](config::ScenarioSpec* s) {
+    s->mutable_controller()->mutable_fuzzy_ml()->set_route_known(false);
+    s->mutable_controller()->mutable_fuzzy_ml()->set_declared_trip_distance_km(23.3);
+  });
+  expect_sound(r, "fuzzy_ml without route");
+}
+
+// A trip three times the EV range: the battery is not emptied before the end (the
+// blended depletion keeps SOC above the battery floor) and the car follows the cycle.
+TEST(EnergyManagement, LongTripKeepsTheBatteryInItsWindow) {
+  if (!model_shipped()) GTEST_SKIP() << "no trained forecaster";
+  for (const char* file : {"wltc_fuzzy_ml.pbtxt", "wltc_ecms.pbtxt"}) {
+    const Outcome r = run(file, [](config::ScenarioSpec* s) { s->mutable_cycle()->set_repeat(4); });
+    expect_sound(r, file);
+    EXPECT_GT(r.summary.time_ev_s(), 0.0) << file;
+    EXPECT_GT(r.summary.fuel_l(), 0.0) << file;
+  }
+}
+
+// The dwell time limits engine starts: a longer dwell never starts the engine more.
+TEST(EnergyManagement, LongerDwellMeansNoMoreEngineStarts) {
+  if (!model_shipped()) GTEST_SKIP() << "no trained forecaster";
+  auto starts = [](double dwell_s) {
+    return run("wltc_fuzzy_ml.pbtxt", [&](config::ScenarioSpec* s) {
+             s->set_initial_soc_pct(30);
+             s->mutable_controller()->mutable_fuzzy_ml()->set_min_mode_dwell_s(dwell_s);
+           })
+        .summary.engine_starts();
+  };
+  EXPECT_LE(starts(20), starts(0));
+}
+
+}  // namespace
+}  // namespace phevsim
+
+#include "controller/fuzzy_ml.h"
+namespace phevsim {
+TEST(EnergyManagementDebug, DISABLED_Trace) {
+  LoadedScenario s = load_scenario(testing::source_path("orchestrator/data/scenarios/wltc_fuzzy_ml.pbtxt"));
+  if (const char* soc = std::getenv("SOC")) s.spec.set_initial_soc_pct(std::atof(soc));
+  Simulation sim = make_simulation(s);
+  auto* fz = dynamic_cast<FuzzyMlManager*>(sim.manager.get());
+  struct Obs : StepObserver {
+    FuzzyMlManager* fz;
+    void on_step(const Measurement& m, const Command& c, const StepRecord& r) override {
+      if (m.step % 100 == 0)
+        printf("t %6.0f v %5.1f P %6.1f soc %5.1f pred %6.1f mode %d->%d chg %5.1f a %.2f %.2f %.2f %.2f\n", m.time_ns * 1e-9,
+               m.speed_mps * 3.6, m.wheel_power_demand_W / 1e3, m.soc_pct, fz->soc_pred_pct(), (int)c.mode, (int)r.mode,
+               fz->charge_request_W() / 1e3, fz->activation().degree[0], fz->activation().degree[1],
+               fz->activation().degree[2], fz->activation().degree[3]);
+    }
+  } obs;
+  obs.fz = fz;
+  run_steps(sim, s.sampled, {&obs});
+}
+}  // namespace phevsim
