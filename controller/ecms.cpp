@@ -18,7 +18,8 @@ EcmsManager::EcmsManager(const EcmsParams& params, const VehicleParams& vehicle)
   for (int i = 1; i <= n_series; ++i) {
     const double power_W = e.max_power_W * i / n_series;
     const double speed = std::clamp(e.best_speed_radps_of_power_W(power_W), e.idle_speed_radps, e.max_speed_radps);
-    series_candidates_.push_back(Command{Mode::kSeries, speed, std::min(power_W / speed, engine_max_torque_Nm(e, speed))});
+    series_candidates_.push_back(
+        Command{Mode::kSeries, speed, std::min(power_W / speed, engine_max_torque_Nm(e, speed))});
   }
   const int n_parallel = std::max(1, params.parallel_torque_levels);
   for (int j = 1; j <= n_parallel; ++j) parallel_fractions_.push_back(static_cast<double>(j) / n_parallel);
@@ -72,10 +73,12 @@ Command EcmsManager::update(const Measurement& m) {
     initial_soc_pct_ = m.soc_pct;
     started_ = true;
   }
-  const double dt_s = m.step > 0 ? static_cast<double>(m.time_ns) / static_cast<double>(m.step) / kNsPerS : kFirstStep_s;
+  const double dt_s =
+      m.step > 0 ? static_cast<double>(m.time_ns) / static_cast<double>(m.step) / kNsPerS : kFirstStep_s;
   const double progress = trip_distance_m_ > 0 ? std::clamp(m.distance_m / trip_distance_m_, 0.0, 1.0) : 1.0;
   const double soc_ref_pct = initial_soc_pct_ + (params_.final_soc_target_pct - initial_soc_pct_) * progress;
-  s_ = std::max(0.0, params_.initial_equivalence_factor + params_.soc_feedback_gain * (soc_ref_pct - m.soc_pct) / kPercent);
+  s_ = std::max(0.0,
+                params_.initial_equivalence_factor + params_.soc_feedback_gain * (soc_ref_pct - m.soc_pct) / kPercent);
   previous_time_ns_ = m.time_ns;
   return best_command(m, s_, dt_s);
 }

@@ -21,8 +21,8 @@ struct EcmsParams {
   double initial_equivalence_factor = 2.5;  // s0, dimensionless (fuel power per battery power)
   double soc_feedback_gain = 10;            // Kp, per SOC fraction
   double final_soc_target_pct = 25;
-  double engine_start_penalty_g = 0.5;      // on top of the engine's own start fuel
-  double engine_start_horizon_s = 10;       // the start cost is spread over this run time
+  double engine_start_penalty_g = 0.5;  // on top of the engine's own start fuel
+  double engine_start_horizon_s = 10;   // the start cost is spread over this run time
   int series_power_levels = 8;
   int parallel_torque_levels = 8;
 };
@@ -46,8 +46,8 @@ class EcmsManager final : public EnergyManager {
   EcmsParams params_;
   const VehicleParams& vehicle_;
   PowerSplit split_;
-  std::vector<Command> series_candidates_;    // speed and torque fixed at construction
-  std::vector<double> parallel_fractions_;     // of WOT at the clutched speed
+  std::vector<Command> series_candidates_;  // speed and torque fixed at construction
+  std::vector<double> parallel_fractions_;  // of WOT at the clutched speed
   double trip_distance_m_ = 0;
   double initial_soc_pct_ = 0;
   bool started_ = false;

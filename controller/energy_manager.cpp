@@ -20,7 +20,8 @@ constexpr double kSecondsPerMinute = 60;
 
 std::unique_ptr<EnergyManager> make_fuzzy_ml(const config::FuzzyMlSpec& c, const VehicleParams& vehicle) {
   FuzzyMlParams p;
-  // Relative paths are taken as given (the working directory); see the factory's note.
+  // Relative paths are taken as given (relative to the working directory): the factory
+  // does not know the scenario file's folder (docs/energy-management.md, known limits).
   p.rules_file = c.has_rules_file() ? c.rules_file() : default_fuzzy_rules_path();
   p.forecast_interval_s = c.forecast_interval_s();
   p.route_known = c.route_known();
@@ -33,6 +34,7 @@ std::unique_ptr<EnergyManager> make_fuzzy_ml(const config::FuzzyMlSpec& c, const
   p.max_charge_power_W = c.max_charge_power_kw() * kWPerKw;
   p.sustain_gain_W_per_pct = c.sustain_gain_kw_per_pct() * kWPerKw;
   p.opportunistic_charge_W = c.opportunistic_charge_kw() * kWPerKw;
+  p.series_min_power_W = c.series_min_power_kw() * kWPerKw;
   auto forecaster = load_soc_forecaster(c.has_model_file() ? c.model_file() : default_soc_predictor_path());
   return std::make_unique<FuzzyMlManager>(p, vehicle, std::move(forecaster));
 }

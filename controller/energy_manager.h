@@ -22,6 +22,11 @@ struct TripInfo {
   double distance_m = 0;  // declared or navigated trip length
   double duration_s = 0;
   const SampledCycle* route = nullptr;  // the route ahead when navigation is on, else null
+  // The scenario's starting point, for managers that plan the whole trip.
+  double initial_soc_pct = 0;
+  double initial_soh_pct = 100;
+  double payload_kg = 0;
+  double ambient_temperature_C = 25;
 };
 
 class EnergyManager {

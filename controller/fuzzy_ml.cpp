@@ -1,10 +1,10 @@
 #include "controller/fuzzy_ml.h"
 
+#include <fl/Headers.h>
+
 #include <algorithm>
 #include <cmath>
 #include <fstream>
-
-#include <fl/Headers.h>
 
 #include "plant/data_root.h"
 #include "plant/error.h"
@@ -278,11 +278,19 @@ bool FuzzyMlManager::ev_feasible(const Measurement& m) const {
 }
 
 double FuzzyMlManager::sustain_charge_W(const Measurement& m) const {
-  // Charge-sustaining feedback once the SOC itself is below the final target. This is
-  // all that series asks for: charging through engine, generator and battery at low
-  // speed costs more than it saves, so the forecast deficit is made up in parallel.
+  // Charge-sustaining feedback once the SOC itself is below the final target. Series
+  // asks for this and for its least engine power, not for the forecast deficit: that is
+  // made up in parallel, where charging by load-point shifting costs less.
   const double sustain_W = params_.sustain_gain_W_per_pct * std::max(0.0, params_.final_soc_target_pct - m.soc_pct);
   return std::clamp(sustain_W, 0.0, params_.max_charge_power_W) * ceiling_factor(m);
+}
+
+double FuzzyMlManager::series_charge_W(const Measurement& m) const {
+  // At least the sustain power, and enough that the engine makes series_min_power_W.
+  const double motors_W =
+      split_.motors_electrical_power_W(m.wheel_speed_radps, m.wheel_force_demand_N, nullptr) + m.auxiliary_load_W;
+  const double fill_W = std::clamp(params_.series_min_power_W - motors_W, 0.0, params_.max_charge_power_W);
+  return std::max(sustain_charge_W(m), fill_W * ceiling_factor(m));
 }
 
 double FuzzyMlManager::ceiling_factor(const Measurement& m) const {
@@ -311,7 +319,8 @@ Command FuzzyMlManager::update(const Measurement& m) {
     forecast(m);
     next_forecast_ns_ = m.time_ns + forecast_interval_ns_;
   }
-  activation_ = selector_.evaluate(m.speed_mps * kKmhPerMps, m.soc_pct, soc_pred_pct_, m.wheel_power_demand_W / kWPerKw);
+  activation_ =
+      selector_.evaluate(m.speed_mps * kKmhPerMps, m.soc_pct, soc_pred_pct_, m.wheel_power_demand_W / kWPerKw);
 
   const bool ev_ok = ev_feasible(m);
   Mode wanted = activation_.degree[static_cast<int>(activation_.best)] > 0 ? activation_.best : mode_;
@@ -329,8 +338,8 @@ Command FuzzyMlManager::update(const Measurement& m) {
   const bool forced = mode_ == Mode::kEv && !ev_ok;
   if (wanted != mode_ && !forced) {
     const double held_s = static_cast<double>(m.time_ns - mode_since_ns_) / kNsPerS;
-    const bool clear_winner =
-        activation_.degree[static_cast<int>(wanted)] >= activation_.degree[static_cast<int>(mode_)] + params_.mode_hysteresis;
+    const bool clear_winner = activation_.degree[static_cast<int>(wanted)] >=
+                              activation_.degree[static_cast<int>(mode_)] + params_.mode_hysteresis;
     if (!clear_winner || held_s < params_.min_mode_dwell_s) wanted = mode_;
   }
   if (wanted != mode_) {
@@ -338,13 +347,30 @@ Command FuzzyMlManager::update(const Measurement& m) {
     mode_since_ns_ = m.time_ns;
   }
 
-  charge_W_ = mode_ == Mode::kSeries ? sustain_charge_W(m) : mode_ == Mode::kParallel ? parallel_charge_W(m) : 0.0;
+  charge_W_ = mode_ == Mode::kSeries ? series_charge_W(m) : mode_ == Mode::kParallel ? parallel_charge_W(m) : 0.0;
+  Command c = split_.ev();
   switch (mode_) {
-    case Mode::kEv: return split_.ev();
-    case Mode::kSeries: return split_.series(m, -charge_W_);
-    case Mode::kParallel: return split_.parallel(m, charge_W_);
-    case Mode::kEngine: return split_.engine_only(m);
+    case Mode::kEv:
+      return c;
+    case Mode::kSeries:
+      c = split_.series(m, -charge_W_);
+      break;
+    case Mode::kParallel:
+      c = split_.parallel(m, charge_W_);
+      break;
+    case Mode::kEngine:
+      c = split_.engine_only(m);
+      break;
   }
+  // Power delivery comes first: when the mode's split cannot meet a traction demand
+  // (engine alone under WOT, series under the generator's limit), the same engine is
+  // clutched in parallel with the motors' help, or runs series where the clutch cannot
+  // close; the chosen mode (and its dwell) stays as it is.
+  if (m.wheel_force_demand_N > 0 && !split_.evaluate(m, c).feasible) {
+    const Command parallel = split_.parallel(m, parallel_charge_W(m));
+    if (split_.evaluate(m, parallel).feasible) return parallel;
+  }
+  return c;
   return split_.ev();
 }
 

@@ -56,7 +56,7 @@ class FuzzyModeSelector {
   // process() is outside our control (it may allocate); this wrapper does not.
   ModeActivation evaluate(double speed_kmh, double soc_pct, double soc_pred_pct, double power_kW);
 
-  std::size_t rule_count() const;   // over all rule blocks
+  std::size_t rule_count() const;  // over all rule blocks
   std::size_t input_count() const;
   const fl::Engine& engine() const { return *engine_; }
   const std::string& path() const { return path_; }
@@ -84,18 +84,19 @@ class EvSocForecaster {
 std::unique_ptr<EvSocForecaster> load_soc_forecaster(const std::string& model_path);
 
 struct FuzzyMlParams {
-  std::string rules_file;              // absolute or relative to the working directory
+  std::string rules_file;  // absolute or relative to the working directory
   double forecast_interval_s = 1.0;
   bool route_known = true;
-  double declared_trip_distance_m = 0; // used when the route is not known (0: TripInfo's)
+  double declared_trip_distance_m = 0;  // used when the route is not known (0: TripInfo's)
   double min_mode_dwell_s = 5.0;
-  double mode_hysteresis = 0.1;        // activation degree
+  double mode_hysteresis = 0.1;  // activation degree
   double final_soc_target_pct = 25;
   double recent_window_s = 600;
   double charge_ceiling_soc_pct = 80;
   double max_charge_power_W = 30e3;
   double sustain_gain_W_per_pct = 4e3;
   double opportunistic_charge_W = 30e3;
+  double series_min_power_W = 20e3;
   // Vehicle-state features the Measurement does not carry (StateFeatures).
   double soh_pct = 100;
   double payload_kg = 0;
@@ -104,7 +105,8 @@ struct FuzzyMlParams {
 class FuzzyMlManager final : public EnergyManager {
  public:
   // `vehicle` outlives the manager. Throws Error(kConfig) for a bad rule file.
-  FuzzyMlManager(const FuzzyMlParams& params, const VehicleParams& vehicle, std::unique_ptr<EvSocForecaster> forecaster);
+  FuzzyMlManager(const FuzzyMlParams& params, const VehicleParams& vehicle,
+                 std::unique_ptr<EvSocForecaster> forecaster);
   const char* name() const override { return "fuzzy_ml"; }
   // Builds the route index (route known) or the recent-past window; allocates.
   void reset(const TripInfo& trip) override;
@@ -130,6 +132,7 @@ class FuzzyMlManager final : public EnergyManager {
   void forecast(const Measurement& m);
   bool ev_feasible(const Measurement& m) const;
   double sustain_charge_W(const Measurement& m) const;
+  double series_charge_W(const Measurement& m) const;
   double parallel_charge_W(const Measurement& m) const;
   double ceiling_factor(const Measurement& m) const;
 

@@ -109,7 +109,8 @@ double PowerSplit::motors_electrical_power_W(double wheel_speed_radps, double fo
   if (force_N >= 0) {
     const double front_max = machine_max_torque_Nm(p.front_motor, w_front);
     const double rear_max = machine_max_torque_Nm(p.rear_motor, w_rear);
-    const double capacity_N = wheel_force_N(p, front_max, p.front_motor_ratio) + wheel_force_N(p, rear_max, p.rear_motor_ratio);
+    const double capacity_N =
+        wheel_force_N(p, front_max, p.front_motor_ratio) + wheel_force_N(p, rear_max, p.rear_motor_ratio);
     const double share = capacity_N > 0 ? std::min(1.0, force_N / capacity_N) : 0.0;
     front_Nm = share * front_max;
     rear_Nm = share * rear_max;
@@ -117,7 +118,8 @@ double PowerSplit::motors_electrical_power_W(double wheel_speed_radps, double fo
   } else {
     const double front_min = machine_min_torque_Nm(p.front_motor, w_front);
     const double rear_min = machine_min_torque_Nm(p.rear_motor, w_rear);
-    const double capacity_N = wheel_force_N(p, front_min, p.front_motor_ratio) + wheel_force_N(p, rear_min, p.rear_motor_ratio);
+    const double capacity_N =
+        wheel_force_N(p, front_min, p.front_motor_ratio) + wheel_force_N(p, rear_min, p.rear_motor_ratio);
     const double share = capacity_N < 0 ? std::min(1.0, force_N / capacity_N) : 0.0;
     front_Nm = share * front_min;
     rear_Nm = share * rear_min;
@@ -127,7 +129,8 @@ double PowerSplit::motors_electrical_power_W(double wheel_speed_radps, double fo
          machine_electrical_power_W(p.rear_motor, w_rear, rear_Nm);
 }
 
-double PowerSplit::battery_power_parallel_W(const Measurement& m, double engine_speed_radps, double engine_torque_Nm) const {
+double PowerSplit::battery_power_parallel_W(const Measurement& m, double engine_speed_radps,
+                                            double engine_torque_Nm) const {
   const double engine_force_N = wheel_force_N(vehicle_, engine_torque_Nm, vehicle_.engine_to_wheel_ratio);
   return motors_electrical_power_W(m.wheel_speed_radps, m.wheel_force_demand_N - engine_force_N, nullptr) +
          vehicle_.auxiliary_load_W;
@@ -143,7 +146,8 @@ double PowerSplit::generator_output_for_torque_W(double engine_speed_radps, doub
 Command PowerSplit::series(const Measurement& m, double battery_target_W) const {
   const VehicleParams& p = vehicle_;
   const EngineParams& e = p.engine;
-  const double motors_W = motors_electrical_power_W(m.wheel_speed_radps, m.wheel_force_demand_N, nullptr) + p.auxiliary_load_W;
+  const double motors_W =
+      motors_electrical_power_W(m.wheel_speed_radps, m.wheel_force_demand_N, nullptr) + p.auxiliary_load_W;
   // Generator output that keeps the battery within its limits.
   const double least_out_W = std::max(0.0, motors_W - m.max_discharge_power_W);
   const double most_out_W = std::max(0.0, motors_W + m.max_charge_power_W);
@@ -159,8 +163,8 @@ Command PowerSplit::series(const Measurement& m, double battery_target_W) const 
     torque = -gen_torque * p.engine_to_generator_ratio / p.gear_efficiency;
     engine_W = torque * speed;
   }
-  const double gen_limit_Nm =
-      -machine_min_torque_Nm(p.generator, speed * p.engine_to_generator_ratio) * p.engine_to_generator_ratio / p.gear_efficiency;
+  const double gen_limit_Nm = -machine_min_torque_Nm(p.generator, speed * p.engine_to_generator_ratio) *
+                              p.engine_to_generator_ratio / p.gear_efficiency;
   torque = std::clamp(torque, 0.0, std::min(engine_max_torque_Nm(e, speed), gen_limit_Nm));
   return Command{Mode::kSeries, speed, torque};
 }
@@ -242,7 +246,11 @@ SplitEvaluation PowerSplit::evaluate(const Measurement& m, const Command& c) con
     r.fuel_gps = engine_flows(e, std::max(r.engine_speed_radps, e.idle_speed_radps), r.engine_torque_Nm).fuel_gps;
   }
   r.within_battery_limits = r.battery_power_W <= m.max_discharge_power_W && r.battery_power_W >= -m.max_charge_power_W;
-  r.feasible = r.within_battery_limits && r.shortfall_N <= kShortfallTolerance_N;
+  // Regeneration beyond the charge limit is not a reason to refuse a command: the plant
+  // lowers the motors' braking torque and the friction brakes take the rest.
+  const bool regen_cut = demand_N < 0 && r.engine_torque_Nm == 0 && r.battery_power_W < -m.max_charge_power_W;
+  r.feasible = (r.within_battery_limits || regen_cut) && r.battery_power_W <= m.max_discharge_power_W &&
+               r.shortfall_N <= kShortfallTolerance_N;
   return r;
 }
 

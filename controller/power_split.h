@@ -16,15 +16,16 @@ namespace phevsim {
 // What a command would do over the step, by the plant's quasi-static models at the
 // step's planned speeds (Measurement::wheel_speed_radps).
 struct SplitEvaluation {
-  Mode mode = Mode::kEv;         // as the plant resolves it (parallel -> series off the clutch range)
+  Mode mode = Mode::kEv;  // as the plant resolves it (parallel -> series off the clutch range)
   double engine_speed_radps = 0;
-  double engine_torque_Nm = 0;   // after the plant's clamps (WOT, generator limit)
-  double fuel_gps = 0;           // 0 with the engine off; start fuel not included
-  double battery_power_W = 0;    // terminal, auxiliaries included, > 0 discharge
-  double shortfall_N = 0;        // positive wheel demand the motors cannot give (>= 0)
+  double engine_torque_Nm = 0;  // after the plant's clamps (WOT, generator limit)
+  double fuel_gps = 0;          // 0 with the engine off; start fuel not included
+  double battery_power_W = 0;   // terminal, auxiliaries included, > 0 discharge
+  double shortfall_N = 0;       // positive wheel demand the motors cannot give (>= 0)
   bool within_battery_limits = false;
   // Meets a traction demand and stays within the battery's limits (braking shortfall
-  // goes to the friction brakes and does not count).
+  // goes to the friction brakes and does not count, nor does regeneration beyond the
+  // charge limit with the engine giving no torque: the plant cuts it).
   bool feasible = false;
 };
 

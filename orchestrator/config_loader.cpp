@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -125,6 +126,27 @@ struct Validator {
   }
 };
 
+// Rewrites every (is_file) string field as an absolute path, so that what a message
+// names no longer depends on the folder of the file it was read from.
+void absolutize_files(pb::Message* m, const std::string& base_dir) {
+  const auto* d = m->GetDescriptor();
+  const auto* r = m->GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const auto* f = d->field(i);
+    if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
+      if (f->is_repeated()) {
+        for (int k = 0; k < r->FieldSize(*m, f); ++k) absolutize_files(r->MutableRepeatedMessage(m, f, k), base_dir);
+      } else if (r->HasField(*m, f)) {
+        absolutize_files(r->MutableMessage(m, f), base_dir);
+      }
+    } else if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_STRING && !f->is_repeated() &&
+               f->options().GetExtension(config::is_file) && r->HasField(*m, f)) {
+      const std::filesystem::path p = std::filesystem::absolute(join_path(base_dir, r->GetString(*m, f)));
+      r->SetString(m, f, p.lexically_normal().string());
+    }
+  }
+}
+
 }  // namespace
 
 std::string parent_dir(const std::string& path) {
@@ -148,6 +170,7 @@ void load_config_file(const std::string& path, pb::Message* message) {
     throw Error(ErrorCode::kConfig, collector.first().empty() ? path + ": cannot parse" : collector.first());
   }
   Validator{path, parent_dir(path)}.check(*message, &tree, "", 0);
+  absolutize_files(message, parent_dir(path));
 }
 
 DriveCycle resolve_cycle(const config::CycleSpec& spec, const std::string& base_dir) {
@@ -187,8 +210,18 @@ LoadedScenario load_scenario(const std::string& path) {
   if (b.min_soc_pct() >= b.max_soc_pct()) {
     throw Error(ErrorCode::kConfig, s.vehicle_path + ": field 'battery.min_soc_pct' must be below 'battery.max_soc_pct'");
   }
+  auto* controller = s.spec.mutable_controller();
+  if (controller->name() == "fuzzy_ml" && !controller->fuzzy_ml().has_model_file() &&
+      s.vehicle.has_soc_forecaster_file()) {
+    controller->mutable_fuzzy_ml()->set_model_file(s.vehicle.soc_forecaster_file());
+  }
   if (s.spec.charge_sustaining_test()) {
-    s.spec.mutable_controller()->mutable_cdcs()->set_sustain_soc_pct(s.spec.initial_soc_pct());
+    // Every manager aims to end where it started.
+    const double soc = s.spec.initial_soc_pct();
+    controller->mutable_cdcs()->set_sustain_soc_pct(soc);
+    controller->mutable_fuzzy_ml()->set_final_soc_target_pct(soc);
+    controller->mutable_ecms()->set_final_soc_target_pct(soc);
+    controller->mutable_dp()->set_final_soc_pct(soc);
   }
   try {
     s.cycle = resolve_cycle(s.spec.cycle(), dir);

@@ -16,6 +16,7 @@ namespace phevsim {
 
 // Parses `path` into `message` and validates it against the schema's options
 // (phevsim.config.min / max / required / is_file; files relative to the file's folder).
+// Afterwards every (is_file) field holds an absolute path.
 void load_config_file(const std::string& path, google::protobuf::Message* message);
 
 // The folder of a path ("." for a bare file name).

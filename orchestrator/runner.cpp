@@ -4,15 +4,17 @@
 
 namespace phevsim {
 
-Simulation make_simulation(const LoadedScenario& scenario) {
-  Simulation sim;
-  sim.params = make_vehicle_params(scenario.vehicle, parent_dir(scenario.vehicle_path), scenario.spec);
-  sim.state = make_vehicle_state(sim.params, scenario.spec);
-  sim.manager = make_energy_manager(scenario.spec.controller(), sim.params);
-  sim.trip.distance_m = scenario.sampled.distance_m.back();
-  sim.trip.duration_s = static_cast<double>(scenario.sampled.steps * scenario.sampled.step_ns) * 1e-9;
-  sim.trip.route = &scenario.sampled;
-  return sim;
+Simulation::Simulation(const LoadedScenario& scenario)
+    : params(make_vehicle_params(scenario.vehicle, parent_dir(scenario.vehicle_path), scenario.spec)),
+      state(make_vehicle_state(params, scenario.spec)),
+      manager(make_energy_manager(scenario.spec.controller(), params)) {
+  trip.distance_m = scenario.sampled.distance_m.back();
+  trip.duration_s = static_cast<double>(scenario.sampled.steps * scenario.sampled.step_ns) * 1e-9;
+  trip.route = &scenario.sampled;
+  trip.initial_soc_pct = scenario.spec.initial_soc_pct();
+  trip.initial_soh_pct = scenario.spec.initial_soh_pct();
+  trip.payload_kg = scenario.spec.payload_kg();
+  trip.ambient_temperature_C = scenario.spec.ambient_temperature_c();
 }
 
 void run_steps(Simulation& sim, const SampledCycle& cycle, const std::vector<StepObserver*>& observers,

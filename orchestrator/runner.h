@@ -22,14 +22,21 @@ class StepObserver {
   virtual void on_step(const Measurement& m, const Command& c, const StepRecord& r) = 0;
 };
 
-// Everything a run needs, built from a loaded scenario.
+// Everything a run needs, built from a loaded scenario. The energy manager holds a
+// reference to `params` and the trip points into the scenario's sampled cycle, so a
+// Simulation is neither copied nor moved (make_simulation returns it by guaranteed
+// elision) and the scenario must outlive it.
 struct Simulation {
+  explicit Simulation(const LoadedScenario& scenario);
+  Simulation(const Simulation&) = delete;
+  Simulation& operator=(const Simulation&) = delete;
+
   VehicleParams params;
   VehicleState state;
   std::unique_ptr<EnergyManager> manager;
   TripInfo trip;
 };
-Simulation make_simulation(const LoadedScenario& scenario);
+inline Simulation make_simulation(const LoadedScenario& scenario) { return Simulation(scenario); }
 
 // Steps k = 0 .. steps-1. `progress` (may be empty) is called every `progress_every` steps.
 void run_steps(Simulation& sim, const SampledCycle& cycle, const std::vector<StepObserver*>& observers,

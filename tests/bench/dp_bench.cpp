@@ -1,5 +1,5 @@
 // Speed of the dynamic-programming optimum: WLTC at 1 s DP steps over the 0.1 s plant
-// route, 0.1 % SOC grid (the defaults of DpSpec). The model build (plan_powertrain for
+// route, at a 0.1 % SOC grid (the reference) and at DpSpec's default 0.02 %. The model build (plan_powertrain for
 // every control in every plant step) and the backward recursion are timed apart and
 // together. Compare only figures taken in the same run (DESIGN §6).
 #include <benchmark/benchmark.h>
@@ -39,15 +39,17 @@ const WltcCar& wltc_car() {
 }
 
 // Model build + solve, charge-sustaining from 30 %: what reset() of controller "dp" costs.
+// Argument: SOC resolution in thousandths of a percent.
 void BM_DpWltcSolve(benchmark::State& state) {
   const WltcCar& car = wltc_car();
   DpOptions o;
+  o.soc_resolution_pct = static_cast<double>(state.range(0)) / 1000.0;
   for (auto _ : state) {
     const DpTrip trip = solve_trip_dp(car.params, car.route, o, car.battery, 30);
     benchmark::DoNotOptimize(trip.solution.value.data());
   }
 }
-BENCHMARK(BM_DpWltcSolve)->Unit(benchmark::kMillisecond)->Iterations(3);
+BENCHMARK(BM_DpWltcSolve)->Arg(100)->Arg(20)->Unit(benchmark::kMillisecond)->Iterations(3);
 
 // The model build alone (the SOC-independent precomputation).
 void BM_DpWltcModel(benchmark::State& state) {

@@ -22,7 +22,8 @@ struct Fixture {
 Fixture load(double soc_pct) {
   Fixture f;
   f.scenario.set_initial_soc_pct(soc_pct);
-  f.params = make_vehicle_params(testing::load_vehicle_spec("outlander_phev_2019.pbtxt"), testing::vehicle_dir(), f.scenario);
+  f.params =
+      make_vehicle_params(testing::load_vehicle_spec("outlander_phev_2019.pbtxt"), testing::vehicle_dir(), f.scenario);
   f.state = make_vehicle_state(f.params, f.scenario);
   return f;
 }
@@ -66,7 +67,8 @@ TEST(Ecms, HugeEquivalenceFactorRunsTheEngine) {
   EcmsManager ecms(EcmsParams{}, f.params);
   for (double speed : {20.0, 50.0, 90.0, 120.0}) {
     for (double power : {5.0, 20.0, 40.0}) {
-      EXPECT_NE(ecms.best_command(at(f, speed, power), 1e3, kDt_s).mode, Mode::kEv) << speed << " km/h " << power << " kW";
+      EXPECT_NE(ecms.best_command(at(f, speed, power), 1e3, kDt_s).mode, Mode::kEv)
+          << speed << " km/h " << power << " kW";
     }
   }
 }

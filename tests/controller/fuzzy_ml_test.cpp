@@ -28,11 +28,13 @@ TEST(FuzzyRules, ShippedFileHas30RulesOverTheFourInputs) {
   const fl::Engine& e = selector.engine();
   std::string status;
   EXPECT_TRUE(e.isReady(&status)) << status;
-  for (const char* name : {"speed_kmh", "soc_pct", "soc_pred_pct", "power_kW"}) EXPECT_TRUE(e.hasInputVariable(name)) << name;
+  for (const char* name : {"speed_kmh", "soc_pct", "soc_pred_pct", "power_kW"})
+    EXPECT_TRUE(e.hasInputVariable(name)) << name;
   // Triangular membership functions on every input (paper section 4).
   for (std::size_t i = 0; i < e.numberOfInputVariables(); ++i) {
     const fl::InputVariable* v = e.getInputVariable(i);
-    for (std::size_t t = 0; t < v->numberOfTerms(); ++t) EXPECT_EQ(v->getTerm(t)->className(), "Triangle") << v->getName();
+    for (std::size_t t = 0; t < v->numberOfTerms(); ++t)
+      EXPECT_EQ(v->getTerm(t)->className(), "Triangle") << v->getName();
   }
   // Every rule uses only those inputs and names a mode.
   std::size_t rules = 0;
@@ -156,7 +158,8 @@ struct Fixture {
 Fixture load(double soc_pct) {
   Fixture f;
   f.scenario.set_initial_soc_pct(soc_pct);
-  f.params = make_vehicle_params(testing::load_vehicle_spec("outlander_phev_2019.pbtxt"), testing::vehicle_dir(), f.scenario);
+  f.params =
+      make_vehicle_params(testing::load_vehicle_spec("outlander_phev_2019.pbtxt"), testing::vehicle_dir(), f.scenario);
   f.state = make_vehicle_state(f.params, f.scenario);
   return f;
 }
@@ -189,20 +192,20 @@ FuzzyMlParams params(double dwell_s = 5) {
   return p;
 }
 
-// SOC_pred matters: at 28 % SOC in town, a forecast that the battery lasts keeps EV;
+// SOC_pred matters: at 20 % SOC in town, a forecast that the battery lasts keeps EV;
 // a forecast of depletion runs the engine (series, charging).
 TEST(FuzzyMl, ForecastDecidesBetweenEvAndSeries) {
-  Fixture f = load(28);
+  Fixture f = load(20);
   for (double pred : {60.0, 0.0}) {
     FuzzyMlManager fz(params(0), f.params, std::make_unique<FixedForecaster>(pred));
     fz.reset(TripInfo{50e3, 3600, nullptr});
     Command c;
-    for (uint64_t k = 0; k < 100; ++k) c = fz.update(at(f, k, 25, 6, 28));
+    for (uint64_t k = 0; k < 100; ++k) c = fz.update(at(f, k, 25, 6, 20));
     if (pred > 50) {
       EXPECT_EQ(c.mode, Mode::kEv);
     } else {
       EXPECT_EQ(c.mode, Mode::kSeries);
-      EXPECT_GT(fz.charge_request_W(), 0.0);  // makes up the forecast deficit
+      EXPECT_GT(fz.charge_request_W(), 0.0);  // below the final target: charges
     }
   }
 }
@@ -210,7 +213,7 @@ TEST(FuzzyMl, ForecastDecidesBetweenEvAndSeries) {
 // Dwell: the mode changes at most once per min_mode_dwell_s, however the inputs swing
 // (demand swinging between braking and cruising at a low forecast).
 TEST(FuzzyMl, ModeChangesRespectTheDwellTime) {
-  Fixture f = load(25);
+  Fixture f = load(18);
   const double dwell_s = 5;
   FuzzyMlManager fz(params(dwell_s), f.params, std::make_unique<FixedForecaster>(0.0));
   fz.reset(TripInfo{50e3, 3600, nullptr});
@@ -218,8 +221,8 @@ TEST(FuzzyMl, ModeChangesRespectTheDwellTime) {
   double last_change_s = -1e9;
   int changes = 0;
   for (uint64_t k = 0; k < 1200; ++k) {
-    const double power_kW = (k / 7) % 2 == 0 ? -10.0 : 15.0;  // flips every 0.7 s
-    const Command c = fz.update(at(f, k, 40, power_kW, 25));
+    const double power_kW = (k / 7) % 2 == 0 ? -20.0 : 15.0;  // flips every 0.7 s
+    const Command c = fz.update(at(f, k, 40, power_kW, 18));
     if (fz.mode() != last) {
       const double t = k * kDt_s;
       EXPECT_GE(t - last_change_s, dwell_s - 1e-9) << "at " << t << " s";
@@ -235,7 +238,7 @@ TEST(FuzzyMl, ModeChangesRespectTheDwellTime) {
 // Without dwell the same swings would change the mode far more often: the dwell is
 // what holds it.
 TEST(FuzzyMl, WithoutDwellTheModeFollowsTheSwings) {
-  Fixture f = load(25);
+  Fixture f = load(18);
   FuzzyMlParams p = params(0);
   p.mode_hysteresis = 0;
   FuzzyMlManager fz(p, f.params, std::make_unique<FixedForecaster>(0.0));
@@ -243,7 +246,7 @@ TEST(FuzzyMl, WithoutDwellTheModeFollowsTheSwings) {
   int changes = 0;
   Mode last = Mode::kEv;
   for (uint64_t k = 0; k < 1200; ++k) {
-    fz.update(at(f, k, 40, (k / 7) % 2 == 0 ? -10.0 : 15.0, 25));
+    fz.update(at(f, k, 40, (k / 7) % 2 == 0 ? -20.0 : 15.0, 18));
     if (fz.mode() != last) ++changes;
     last = fz.mode();
   }

@@ -2,9 +2,9 @@
 // Measurement, as the real plant (plant/vehicle.cpp advance()) delivers it.
 #include "controller/power_split.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "scenario.pb.h"
 #include "support/vehicle_files.h"
@@ -24,7 +24,8 @@ struct Fixture {
 Fixture load(double soc_pct) {
   Fixture f;
   f.scenario.set_initial_soc_pct(soc_pct);
-  f.params = make_vehicle_params(testing::load_vehicle_spec("outlander_phev_2019.pbtxt"), testing::vehicle_dir(), f.scenario);
+  f.params =
+      make_vehicle_params(testing::load_vehicle_spec("outlander_phev_2019.pbtxt"), testing::vehicle_dir(), f.scenario);
   f.state = make_vehicle_state(f.params, f.scenario);
   return f;
 }
@@ -74,8 +75,10 @@ TEST(PowerSplit, ParallelRespectsWotClutchSpeedAndBatteryLimits) {
           // The engine charges no more than the split was allowed (2 % tolerance: the
           // plant evaluates at the speed actually driven in the step); braking
           // regenerates on top, so only traction demands are checked.
-          if (power >= 0) EXPECT_GE(r.battery.terminal_power_W, -charge_kW * 1e3 * 1.02 - 500)
-              << soc << "% " << speed << " km/h " << power << " kW, charge " << charge_kW;
+          if (power >= 0) {
+            EXPECT_GE(r.battery.terminal_power_W, -charge_kW * 1e3 * 1.02 - 500)
+                << soc << "% " << speed << " km/h " << power << " kW, charge " << charge_kW;
+          }
         }
       }
     }
@@ -133,8 +136,8 @@ TEST(PowerSplit, SeriesMeetsTheBatteryTargetWithinLimits) {
                              f.params.auxiliary_load_W - target_kW * 1e3;
         if (out_W > 3e3 && out_W < 0.6 * f.params.engine.max_power_W) {
           EXPECT_NEAR(r.battery.terminal_power_W, target_kW * 1e3, 1.5e3)
-              << speed << " km/h " << power << " kW, target " << target_kW << " kW, engine "
-              << c.engine_speed_radps << " rad/s " << c.engine_torque_Nm << " Nm -> " << r.engine_torque_Nm;
+              << speed << " km/h " << power << " kW, target " << target_kW << " kW, engine " << c.engine_speed_radps
+              << " rad/s " << c.engine_torque_Nm << " Nm -> " << r.engine_torque_Nm;
         }
       }
     }

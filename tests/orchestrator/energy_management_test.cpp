@@ -1,13 +1,11 @@
 // Whole runs of the energy managers beyond the baseline (fuzzy_ml, ecms) with the
 // real plant: the cycle is followed, energy is conserved, the SOC stays in the
 // battery's window, and the managers behave as their design says over a trip.
+#include <gtest/gtest.h>
+
 #include <cmath>
-#include <cstdio>
-#include <cstdlib>
 #include <fstream>
 #include <functional>
-
-#include <gtest/gtest.h>
 
 #include "controller/soc_predictor.h"
 #include "orchestrator/config_loader.h"
@@ -101,36 +99,15 @@ TEST(EnergyManagement, LongTripKeepsTheBatteryInItsWindow) {
 TEST(EnergyManagement, LongerDwellMeansNoMoreEngineStarts) {
   if (!model_shipped()) GTEST_SKIP() << "no trained forecaster";
   auto starts = [](double dwell_s) {
-    return run("wltc_fuzzy_ml.pbtxt", [&](config::ScenarioSpec* s) {
-             s->set_initial_soc_pct(30);
-             s->mutable_controller()->mutable_fuzzy_ml()->set_min_mode_dwell_s(dwell_s);
-           })
+    return run("wltc_fuzzy_ml.pbtxt",
+               [&](config::ScenarioSpec* s) {
+                 s->set_initial_soc_pct(30);
+                 s->mutable_controller()->mutable_fuzzy_ml()->set_min_mode_dwell_s(dwell_s);
+               })
         .summary.engine_starts();
   };
   EXPECT_LE(starts(20), starts(0));
 }
 
 }  // namespace
-}  // namespace phevsim
-
-#include "controller/fuzzy_ml.h"
-namespace phevsim {
-TEST(EnergyManagementDebug, DISABLED_Trace) {
-  LoadedScenario s = load_scenario(testing::source_path("orchestrator/data/scenarios/wltc_fuzzy_ml.pbtxt"));
-  if (const char* soc = std::getenv("SOC")) s.spec.set_initial_soc_pct(std::atof(soc));
-  Simulation sim = make_simulation(s);
-  auto* fz = dynamic_cast<FuzzyMlManager*>(sim.manager.get());
-  struct Obs : StepObserver {
-    FuzzyMlManager* fz;
-    void on_step(const Measurement& m, const Command& c, const StepRecord& r) override {
-      if (m.step % 100 == 0)
-        printf("t %6.0f v %5.1f P %6.1f soc %5.1f pred %6.1f mode %d->%d chg %5.1f a %.2f %.2f %.2f %.2f\n", m.time_ns * 1e-9,
-               m.speed_mps * 3.6, m.wheel_power_demand_W / 1e3, m.soc_pct, fz->soc_pred_pct(), (int)c.mode, (int)r.mode,
-               fz->charge_request_W() / 1e3, fz->activation().degree[0], fz->activation().degree[1],
-               fz->activation().degree[2], fz->activation().degree[3]);
-    }
-  } obs;
-  obs.fz = fz;
-  run_steps(sim, s.sampled, {&obs});
-}
 }  // namespace phevsim

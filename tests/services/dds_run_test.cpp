@@ -75,31 +75,30 @@ void expect_same_files(const std::string& a, const std::string& b, const std::st
   }
 }
 
-// (1) Bit-identical: every controller on a stop-and-go cycle and on a constant speed,
+// (1) Bit-identical: each controller on a stop-and-go cycle and on a constant speed,
 // in process and over DDS (plant, controller, logger as 3 processes + orchestrator).
-TEST(DdsRun, TraceAndSummaryAreBitIdenticalToInProcess) {
+class DdsBitIdentical : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(DdsBitIdentical, TraceAndSummaryEqualTheInProcessRun) {
+  const std::string controller = GetParam();
   TempDir dir;
   const std::vector<std::pair<std::string, std::string>> cycles = {
       {"udds", "library: \"udds\""},
       {"const80", "constant_speed { speed_kmh: 80 duration_s: 120 }"}};
-  for (const std::string& controller : energy_manager_names()) {
-    for (const auto& [cycle_name, block] : cycles) {
-      const std::string name = controller + "_" + cycle_name;
-      // from 30 % the cdcs baseline runs its engine on part of the trip
-      const std::string scenario = write_scenario(dir, name, controller, block, 30);
-      const std::string a = dir.file(name + "/in_process"), b = dir.file(name + "/dds");
-      const RunResult ref = run_phevsim({"run", scenario, "--in-process", "--quiet", "--out", a});
-      if (ref.status == 2 && controller != "cdcs" && controller != "ev") {
-        ADD_FAILURE() << "controller " << controller << " does not load with its default spec: " << ref.err;
-        continue;
-      }
-      ASSERT_EQ(ref.status, 0) << ref.err;
-      const RunResult dds = run_phevsim({"run", scenario, "--quiet", "--out", b});
-      ASSERT_EQ(dds.status, 0) << dds.err;
-      expect_same_files(a, b, name);
-    }
+  for (const auto& [cycle_name, block] : cycles) {
+    const std::string name = controller + "_" + cycle_name;
+    // from 30 % the baselines run their engine on part of the trip
+    const std::string scenario = write_scenario(dir, name, controller, block, 30);
+    const std::string a = dir.file(name + "/in_process"), b = dir.file(name + "/dds");
+    const RunResult ref = run_phevsim({"run", scenario, "--in-process", "--quiet", "--out", a});
+    ASSERT_EQ(ref.status, 0) << "in process: " << ref.err;
+    const RunResult dds = run_phevsim({"run", scenario, "--quiet", "--out", b});
+    ASSERT_EQ(dds.status, 0) << "over DDS: " << dds.err;
+    expect_same_files(a, b, name);
   }
 }
+INSTANTIATE_TEST_SUITE_P(EveryController, DdsBitIdentical, ::testing::ValuesIn(energy_manager_names()),
+                         [](const ::testing::TestParamInfo<std::string>& info) { return info.param; });
 
 // Services started by hand serve several scenarios one after the other (--attach).
 TEST(DdsRun, AttachedServicesServeSeveralRuns) {
@@ -187,9 +186,11 @@ TEST_P(DdsFault, LostServiceStopsTheRunAndLeavesNothing) {
     EXPECT_NE(run.exit_status(), 0);
     EXPECT_THAT(run.err(), HasSubstr("lost service " + role));
     EXPECT_FALSE(std::filesystem::exists(dir.file("out/summary.json")));
+    for (pid_t c : children) EXPECT_FALSE(phevsim::testing::process_exists(c)) << "child " << c << " left running";
+    // While the watch lives its own files are in use: what is a zombie now was the run's.
+    EXPECT_THAT(services::zombie_shm_files(shm_before), ::testing::IsEmpty());
   }
-  for (pid_t c : children) EXPECT_FALSE(phevsim::testing::process_exists(c)) << "child " << c << " left running";
-  EXPECT_THAT(services::zombie_shm_files(shm_before), ::testing::IsEmpty());
+  services::remove_zombie_shm_files(shm_before);  // the watch's own ports, now unused
 }
 INSTANTIATE_TEST_SUITE_P(EveryService, DdsFault, ::testing::Values("plant", "controller", "logger"));
 
