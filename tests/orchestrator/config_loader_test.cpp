@@ -29,7 +29,9 @@ class BadInput : public ::testing::Test {
   void SetUp() override {
     std::filesystem::create_directory_symlink(source_path("plant/data/maps"), dir_.file("maps"));
     std::filesystem::create_directory_symlink(source_path("plant/data/cells"), dir_.file("cells"));
-    vehicle_text_ = read_text(source_path("plant/data/vehicles/outlander_phev_2019.pbtxt"));
+    vehicle_text_ = std::regex_replace(read_text(source_path("plant/data/vehicles/outlander_phev_2019.pbtxt")),
+                                       std::regex("soc_forecaster_file: \"[^\"]+\""),
+                                       "soc_forecaster_file: \"" + source_path("controller/data/soc_predictor_2019.pt") + "\"");
     scenario_text_ =
         "name: \"t\"\n"
         "vehicle_file: \"vehicles/v.pbtxt\"\n"
