@@ -53,6 +53,7 @@ int dispatch(const std::string& command, const std::vector<std::string>& rest) {
   if (command == "controller") return phevsim::services::controller_main(rest);
   if (command == "logger") return phevsim::services::logger_main(rest);
   if (command == "rank") return phevsim::rank_command(rest);
+  if (command == "predictor") return phevsim::run_predictor_command(rest);
   std::cerr << "phevsim: unknown command '" << command << "'\n" << kUsage;
   return 2;
 }
