@@ -5,7 +5,6 @@
 
 #include "controllers.pb.h"
 #include "plant/error.h"
-#include "plant/units.h"
 
 namespace phevsim {
 namespace {
@@ -33,7 +32,10 @@ void DpManager::reset(const TripInfo& trip) {
   if (trip_ && route_ == trip.route && have_initial_ && trip_->initial_soc_pct == initial_.soc_frac * kPercent) return;
   route_ = trip.route;
   trip_.reset();
-  if (have_initial_) solve(initial_);
+  // Solved here, before step 0 (a solve takes seconds: never inside update()).
+  solve(have_initial_ ? initial_
+                      : make_battery_state(vehicle_.battery, trip.initial_soc_pct,
+                                           trip.initial_battery_temperature_C, trip.initial_soh_pct));
 }
 
 void DpManager::solve(const BatteryState& start) {
@@ -69,13 +71,6 @@ std::size_t DpManager::choose(std::size_t step, const Measurement& m) {
 }
 
 Command DpManager::update(const Measurement& m) {
-  if (!trip_) {
-    // The start was not given before reset(): solve once, now (allocates; see the header).
-    BatteryState start = have_initial_ ? initial_ : BatteryState{};
-    start.soc_frac = m.soc_pct / kPercent;
-    start.temperature_K = m.battery_temperature_C + units::kKelvinOffset;
-    solve(start);
-  }
   const VehicleDpModel& model = *trip_->model;
   const std::size_t step =
       std::min<std::size_t>(static_cast<std::size_t>(m.step / model.plant_steps_per_dp_step()), model.steps() - 1);

@@ -1,12 +1,9 @@
 // controller: "dp" — the dynamic-programming optimum over the known route, replayed in
 // the forward plant (controller/dp_optimizer.h, docs/dynamic-programming.md).
 //
-// reset() solves the DP over TripInfo::route (the route must be known) when the start of
-// the trip is known (set_initial_battery(), or an absolute final_soc_pct target needs it
-// only for the estimate); otherwise the solve happens once, on the first update(), from
-// the measured SOC and battery temperature: the one exception to "update() does not
-// allocate", because TripInfo does not carry the initial SOC (see the report: a field
-// TripInfo::initial_soc_pct would move it into reset()).
+// reset() solves the DP over TripInfo::route (the route must be known) from the trip's
+// start (TripInfo's initial SOC, battery temperature and SOH, or the battery state given
+// by set_initial_battery()): a solve takes seconds, so it never happens in update().
 //
 // update(): at the first plant step of each DP step, the control for the measured SOC and
 // engine state: re-optimised with the stored value function (interpolated choice, the

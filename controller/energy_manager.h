@@ -27,6 +27,7 @@ struct TripInfo {
   double initial_soh_pct = 100;
   double payload_kg = 0;
   double ambient_temperature_C = 25;
+  double initial_battery_temperature_C = 25;
 };
 
 class EnergyManager {

@@ -15,23 +15,13 @@ namespace {
 constexpr double kKmhPerMps = 3.6;
 constexpr double kWPerKw = 1e3;
 constexpr double kNsPerS = 1e9;
-constexpr double kSecondsPerHour = 3600;
 constexpr double kPercent = 100;
 constexpr double kKelvinOffset = 273.15;
-// Pack voltage for the energy of one SOC point: the cell table at half charge, 25 °C.
-constexpr double kNominalSocFrac = 0.5;
-constexpr double kNominalTemperature_K = 298.15;
 // EV is refused this close to the battery's lowest SOC (the plant would cut the
 // motors there); regeneration is always allowed.
 constexpr double kSocFloorMargin_pct = 1.0;
 // Engine charging fades to zero over this many SOC points below the ceiling.
 constexpr double kCeilingRamp_pct = 3.0;
-// Load-point shifting fades out as the forecast end SOC rises this many points above
-// the final target.
-constexpr double kDeficitBand_pct = 10.0;
-// Remaining time below which the forecast deficit is not turned into a power (the
-// trip is nearly over: the sustain feedback alone acts), s.
-constexpr double kMinRemaining_s = 30.0;
 // Standing below this speed (as the route features count stops).
 constexpr double kStandingSpeed_mps = 0.1 / kKmhPerMps;
 // Recent-past window: one bin per second; too little driven history falls back to a
@@ -156,13 +146,10 @@ FuzzyMlManager::FuzzyMlManager(const FuzzyMlParams& params, const VehicleParams&
                                std::unique_ptr<EvSocForecaster> forecaster)
     : params_(params),
       vehicle_(vehicle),
-      split_(vehicle),
+      split_(vehicle, params.series_power_levels, params.parallel_torque_levels),
       selector_(params.rules_file.empty() ? default_fuzzy_rules_path() : params.rules_file),
       forecaster_(std::move(forecaster)) {
   if (!forecaster_) throw Error(ErrorCode::kConfig, "fuzzy_ml: no SOC forecaster");
-  const BatteryParams& b = vehicle.battery;
-  const double pack_V = b.series_cells * b.cell_ocv_V(kNominalSocFrac, kNominalTemperature_K);
-  energy_J_per_soc_pct_ = pack_V * b.parallel_cells * b.cell_capacity_Ah * kSecondsPerHour / kPercent;
   forecast_interval_ns_ = static_cast<uint64_t>(std::llround(params.forecast_interval_s * kNsPerS));
   if (forecast_interval_ns_ == 0) forecast_interval_ns_ = 1;
 }
@@ -184,6 +171,7 @@ void FuzzyMlManager::reset(const TripInfo& trip) {
   mode_since_ns_ = 0;
   activation_ = ModeActivation{};
   charge_W_ = 0;
+  s_ = params_.sustain_equivalence_factor;
 }
 
 void FuzzyMlManager::record_past(const Measurement& m) {
@@ -277,40 +265,21 @@ bool FuzzyMlManager::ev_feasible(const Measurement& m) const {
   return split_.evaluate(m, split_.ev()).feasible;
 }
 
-double FuzzyMlManager::sustain_charge_W(const Measurement& m) const {
-  // Charge-sustaining feedback once the SOC itself is below the final target. Series
-  // asks for this and for its least engine power, not for the forecast deficit: that is
-  // made up in parallel, where charging by load-point shifting costs less.
-  const double sustain_W = params_.sustain_gain_W_per_pct * std::max(0.0, params_.final_soc_target_pct - m.soc_pct);
-  return std::clamp(sustain_W, 0.0, params_.max_charge_power_W) * ceiling_factor(m);
-}
-
-double FuzzyMlManager::series_charge_W(const Measurement& m) const {
-  // At least the sustain power, and enough that the engine makes series_min_power_W.
-  const double motors_W =
-      split_.motors_electrical_power_W(m.wheel_speed_radps, m.wheel_force_demand_N, nullptr) + m.auxiliary_load_W;
-  const double fill_W = std::clamp(params_.series_min_power_W - motors_W, 0.0, params_.max_charge_power_W);
-  return std::max(sustain_charge_W(m), fill_W * ceiling_factor(m));
-}
-
 double FuzzyMlManager::ceiling_factor(const Measurement& m) const {
   return std::clamp((params_.charge_ceiling_soc_pct - m.soc_pct) / kCeilingRamp_pct, 0.0, 1.0);
 }
 
-double FuzzyMlManager::parallel_charge_W(const Measurement& m) const {
-  // The forecast deficit below the final target spread over the time still to drive,
-  // and load-point shifting (the engine at its efficient torque, the surplus stored),
-  // which pays only when the stored energy will replace engine work later, i.e. when
-  // the forecast says the battery will not last the trip: it fades in as SOC_pred
-  // falls from kDeficitBand_pct above the final target to the target.
-  const double deficit_pct = params_.final_soc_target_pct - soc_pred_pct_;
-  const double need_W =
-      deficit_pct > 0 && remaining_s_ > kMinRemaining_s ? deficit_pct * energy_J_per_soc_pct_ / remaining_s_ : 0.0;
-  const double short_factor =
-      std::clamp((params_.final_soc_target_pct + kDeficitBand_pct - soc_pred_pct_) / kDeficitBand_pct, 0.0, 1.0);
-  const double shifting_W = params_.opportunistic_charge_W * short_factor;
-  const double charge_W = std::max({sustain_charge_W(m), std::min(need_W, params_.max_charge_power_W), shifting_W});
-  return charge_W * ceiling_factor(m);
+double FuzzyMlManager::equivalence_factor(double soc_pct, double soc_pred_pct) const {
+  // The forecaster says how much charge the rest of the trip needs in EV (SOC -
+  // SOC_pred); the charge above the final target covers a share x of it. Where it
+  // covers all of it, battery energy only replaces engine work the trip would not need
+  // anyway: cheap. Where nothing is left above the target, every kWh spent must be made
+  // by the engine later: the charge-sustaining price, dearer still below the target.
+  const double need_pct = std::max(soc_pct - soc_pred_pct, params_.min_ev_need_pct);
+  const double x = std::clamp((soc_pct - params_.final_soc_target_pct) / need_pct, -1.0, 1.0);
+  const double s =
+      params_.sustain_equivalence_factor - (params_.sustain_equivalence_factor - params_.min_equivalence_factor) * x;
+  return std::max(0.0, s);
 }
 
 Command FuzzyMlManager::update(const Measurement& m) {
@@ -347,31 +316,20 @@ Command FuzzyMlManager::update(const Measurement& m) {
     mode_since_ns_ = m.time_ns;
   }
 
-  charge_W_ = mode_ == Mode::kSeries ? series_charge_W(m) : mode_ == Mode::kParallel ? parallel_charge_W(m) : 0.0;
-  Command c = split_.ev();
-  switch (mode_) {
-    case Mode::kEv:
-      return c;
-    case Mode::kSeries:
-      c = split_.series(m, -charge_W_);
-      break;
-    case Mode::kParallel:
-      c = split_.parallel(m, charge_W_);
-      break;
-    case Mode::kEngine:
-      c = split_.engine_only(m);
-      break;
-  }
-  // Power delivery comes first: when the mode's split cannot meet a traction demand
+  // The split inside the mode: least equivalent fuel, as the plant delivers it.
+  s_ = equivalence_factor(m.soc_pct, soc_pred_pct_);
+  const EquivalenceCost cost{s_, ceiling_factor(m)};
+  SplitChoice choice = split_.choose(m, mode_, cost, params_.max_charge_power_W);
+  // Power delivery comes first: when no split of the mode meets a traction demand
   // (engine alone under WOT, series under the generator's limit), the same engine is
-  // clutched in parallel with the motors' help, or runs series where the clutch cannot
-  // close; the chosen mode (and its dwell) stays as it is.
-  if (m.wheel_force_demand_N > 0 && !split_.evaluate(m, c).feasible) {
-    const Command parallel = split_.parallel(m, parallel_charge_W(m));
-    if (split_.evaluate(m, parallel).feasible) return parallel;
+  // clutched in parallel with the motors' help (series where the clutch cannot close);
+  // the chosen mode (and its dwell) stays as it is.
+  if (!choice.found && m.wheel_force_demand_N > 0 && mode_ != Mode::kParallel) {
+    const SplitChoice parallel = split_.choose(m, Mode::kParallel, cost, params_.max_charge_power_W);
+    if (parallel.found) choice = parallel;
   }
-  return c;
-  return split_.ev();
+  charge_W_ = mode_ == Mode::kEv ? 0.0 : std::max(0.0, -choice.delivered.battery_power_W);
+  return choice.command;
 }
 
 }  // namespace phevsim

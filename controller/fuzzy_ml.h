@@ -2,10 +2,11 @@
 // SOC_pred, the SOC the battery would have at the end of the trip if the rest were
 // driven in EV mode; a fuzzy engine (fuzzylite, rules in an .fll file read at run
 // time) chooses the operating mode from speed, SOC, SOC_pred and required power;
-// dwell time and hysteresis keep the mode from chattering; the power split
-// (controller/power_split.h) sets the engine inside the mode, with a charging power
-// from a blended-depletion SOC policy that spends the battery down to a final SOC
-// target by the end of the trip.
+// dwell time and hysteresis keep the mode from chattering; inside the chosen mode the
+// power split is the candidate of least equivalent fuel (controller/power_split.h,
+// costed with the plant's own plan_powertrain()), with an equivalence factor set by
+// how much of the EV charge the rest of the trip needs (SOC - SOC_pred) the battery
+// holds above the final SOC target.
 #pragma once
 
 #include <array>
@@ -93,7 +94,20 @@ struct FuzzyMlParams {
   double final_soc_target_pct = 25;
   double recent_window_s = 600;
   double charge_ceiling_soc_pct = 80;
-  double max_charge_power_W = 30e3;
+  double max_charge_power_W = 30e3;  // most engine charging of a traction step
+  // Equivalence factor s (fuel power per battery power) of the in-mode split:
+  //   x = clamp((SOC - final target) / max(SOC - SOC_pred, min_ev_need_pct), -1, 1)
+  //   s = sustain_equivalence_factor - (sustain_equivalence_factor - min_equivalence_factor) x
+  // x is the share of the rest of the trip's EV charge need that the battery holds above
+  // the target: 1 (it lasts) -> battery energy is cheap (min); 0 (at the target) -> the
+  // charge-sustaining value; < 0 (below the target) -> dearer, the engine charges.
+  double sustain_equivalence_factor = 2.5;
+  double min_equivalence_factor = 2.0;
+  double min_ev_need_pct = 3.0;  // floor of SOC - SOC_pred near the trip's end, SOC points
+  int series_power_levels = PowerSplit::kDefaultSeriesLevels;
+  int parallel_torque_levels = PowerSplit::kDefaultParallelLevels;
+  // No longer used (the split is chosen by equivalent fuel); kept so that existing
+  // scenario files and the factory keep working.
   double sustain_gain_W_per_pct = 4e3;
   double opportunistic_charge_W = 30e3;
   double series_min_power_W = 20e3;
@@ -116,9 +130,12 @@ class FuzzyMlManager final : public EnergyManager {
   double soc_pred_pct() const { return soc_pred_pct_; }
   const ModeActivation& activation() const { return activation_; }
   Mode mode() const { return mode_; }
-  // Charging power asked of the engine in the current mode (series: sustain only;
-  // parallel: also the forecast deficit and load-point shifting), W.
+  // Battery charging power of the last command as delivered (engine-on modes), W >= 0.
   double charge_request_W() const { return charge_W_; }
+  // Equivalence factor of the last update (see FuzzyMlParams).
+  double equivalence_factor() const { return s_; }
+  // The equivalence factor at a SOC and forecast (pure; for tests).
+  double equivalence_factor(double soc_pct, double soc_pred_pct) const;
   FuzzyModeSelector& selector() { return selector_; }
 
  private:
@@ -131,9 +148,6 @@ class FuzzyMlManager final : public EnergyManager {
   RouteFeatures route_ahead(const Measurement& m) const;
   void forecast(const Measurement& m);
   bool ev_feasible(const Measurement& m) const;
-  double sustain_charge_W(const Measurement& m) const;
-  double series_charge_W(const Measurement& m) const;
-  double parallel_charge_W(const Measurement& m) const;
   double ceiling_factor(const Measurement& m) const;
 
   FuzzyMlParams params_;
@@ -141,7 +155,6 @@ class FuzzyMlManager final : public EnergyManager {
   PowerSplit split_;
   FuzzyModeSelector selector_;
   std::unique_ptr<EvSocForecaster> forecaster_;
-  double energy_J_per_soc_pct_ = 0;  // pack energy of one SOC point at nominal voltage
 
   // Trip.
   TripInfo trip_;
@@ -160,6 +173,7 @@ class FuzzyMlManager final : public EnergyManager {
   uint64_t mode_since_ns_ = 0;
   ModeActivation activation_;
   double charge_W_ = 0;
+  double s_ = 0;
 };
 
 }  // namespace phevsim

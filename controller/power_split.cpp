@@ -2,7 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
-#include <vector>
+#include <limits>
 
 namespace phevsim {
 namespace {
@@ -24,17 +24,7 @@ constexpr int kParallelSolveIterations = 10;
 // A traction shortfall below this is not a missing capability (about 0.02 m/s² on a
 // 2.2 t car for one step: the driver's PI absorbs it), N.
 constexpr double kShortfallTolerance_N = 50.0;
-// Engine speed floor when the torque of a power is derived, rad/s (avoids 0/0).
-constexpr double kMinSpeedForTorque_radps = 1.0;
-
-double wheel_force_N(const VehicleParams& p, double torque_Nm, double ratio) {
-  const double eff = torque_Nm >= 0 ? p.gear_efficiency : 1.0 / p.gear_efficiency;
-  return torque_Nm * ratio * eff / p.wheel_radius_m;
-}
-double torque_for_wheel_force_Nm(const VehicleParams& p, double force_N, double ratio) {
-  const double eff = force_N >= 0 ? p.gear_efficiency : 1.0 / p.gear_efficiency;
-  return force_N * p.wheel_radius_m / (ratio * eff);
-}
+constexpr double kNoLimit_W = std::numeric_limits<double>::infinity();
 
 // Largest x in [lo, hi] with f(x) >= target, f non-increasing, f(lo) >= target > f(hi).
 template <typename F>
@@ -63,7 +53,7 @@ double solve_non_increasing(F f, double lo, double hi, double target) {
 
 }  // namespace
 
-PowerSplit::PowerSplit(const VehicleParams& v) : vehicle_(v) {
+PowerSplit::PowerSplit(const VehicleParams& v, int series_levels, int parallel_levels) : vehicle_(v) {
   const EngineParams& e = v.engine;
   std::vector<double> speeds, torques;
   for (int i = 0; i < kEfficientLineSpeeds; ++i) {
@@ -86,6 +76,16 @@ PowerSplit::PowerSplit(const VehicleParams& v) : vehicle_(v) {
     torques.push_back(best_t);
   }
   efficient_torque_Nm_ = Table1D(speeds, torques, "engine efficient-torque line");
+
+  const int n_series = std::max(1, series_levels);
+  for (int i = 1; i <= n_series; ++i) {
+    const double power_W = e.max_power_W * i / n_series;
+    const double speed = std::clamp(e.best_speed_radps_of_power_W(power_W), e.idle_speed_radps, e.max_speed_radps);
+    series_candidates_.push_back(
+        Command{Mode::kSeries, speed, std::min(power_W / speed, engine_max_torque_Nm(e, speed))});
+  }
+  const int n_parallel = std::max(1, parallel_levels);
+  for (int j = 0; j <= n_parallel; ++j) parallel_fractions_.push_back(static_cast<double>(j) / n_parallel);
 }
 
 double PowerSplit::clutched_speed_radps(const Measurement& m) const {
@@ -101,53 +101,51 @@ double PowerSplit::efficient_torque_Nm(double engine_speed_radps) const {
   return std::min(efficient_torque_Nm_(engine_speed_radps), engine_max_torque_Nm(vehicle_.engine, engine_speed_radps));
 }
 
-double PowerSplit::motors_electrical_power_W(double wheel_speed_radps, double force_N, double* shortfall_N) const {
+SplitEvaluation PowerSplit::evaluate_with_limits(const Measurement& m, const Command& c, double max_discharge_W,
+                                                 double max_charge_W) const {
   const VehicleParams& p = vehicle_;
-  const double w_front = wheel_speed_radps * p.front_motor_ratio;
-  const double w_rear = wheel_speed_radps * p.rear_motor_ratio;
-  double front_Nm = 0, rear_Nm = 0, shortfall = 0;
-  if (force_N >= 0) {
-    const double front_max = machine_max_torque_Nm(p.front_motor, w_front);
-    const double rear_max = machine_max_torque_Nm(p.rear_motor, w_rear);
-    const double capacity_N =
-        wheel_force_N(p, front_max, p.front_motor_ratio) + wheel_force_N(p, rear_max, p.rear_motor_ratio);
-    const double share = capacity_N > 0 ? std::min(1.0, force_N / capacity_N) : 0.0;
-    front_Nm = share * front_max;
-    rear_Nm = share * rear_max;
-    shortfall = std::max(0.0, force_N - std::max(0.0, capacity_N));
-  } else {
-    const double front_min = machine_min_torque_Nm(p.front_motor, w_front);
-    const double rear_min = machine_min_torque_Nm(p.rear_motor, w_rear);
-    const double capacity_N =
-        wheel_force_N(p, front_min, p.front_motor_ratio) + wheel_force_N(p, rear_min, p.rear_motor_ratio);
-    const double share = capacity_N < 0 ? std::min(1.0, force_N / capacity_N) : 0.0;
-    front_Nm = share * front_min;
-    rear_Nm = share * rear_min;
-  }
-  if (shortfall_N) *shortfall_N = shortfall;
-  return machine_electrical_power_W(p.front_motor, w_front, front_Nm) +
-         machine_electrical_power_W(p.rear_motor, w_rear, rear_Nm);
+  const double mean_speed_mps = m.wheel_speed_radps * p.wheel_radius_m;
+  const double demand_N = m.wheel_force_demand_N;
+  const PowertrainPlan plan =
+      plan_powertrain(p, mean_speed_mps, demand_N, m.wheel_power_demand_W, c, max_discharge_W, max_charge_W);
+  SplitEvaluation r;
+  r.mode = plan.mode;
+  r.engine_speed_radps = plan.mode == Mode::kEv ? 0.0 : plan.engine_speed_radps;
+  r.engine_torque_Nm = plan.engine_torque_Nm;
+  r.fuel_gps = plan.fuel_gps;
+  r.battery_power_W = plan.battery_power_W;
+  r.shortfall_N = demand_N > 0 ? std::max(0.0, demand_N - plan.powertrain_force_N) : 0.0;
+  r.within_battery_limits = r.battery_power_W <= m.max_discharge_power_W && r.battery_power_W >= -m.max_charge_power_W;
+  // Regeneration beyond the charge limit is not a reason to refuse a command: the plant
+  // lowers the motors' braking torque and the friction brakes take the rest.
+  const bool regen_cut = demand_N < 0 && r.engine_torque_Nm == 0 && r.battery_power_W < -m.max_charge_power_W;
+  r.feasible = (r.within_battery_limits || regen_cut) && r.battery_power_W <= m.max_discharge_power_W &&
+               r.shortfall_N <= kShortfallTolerance_N;
+  return r;
 }
 
-double PowerSplit::battery_power_parallel_W(const Measurement& m, double engine_speed_radps,
-                                            double engine_torque_Nm) const {
-  const double engine_force_N = wheel_force_N(vehicle_, engine_torque_Nm, vehicle_.engine_to_wheel_ratio);
-  return motors_electrical_power_W(m.wheel_speed_radps, m.wheel_force_demand_N - engine_force_N, nullptr) +
-         vehicle_.auxiliary_load_W;
+SplitEvaluation PowerSplit::evaluate(const Measurement& m, const Command& c) const {
+  return evaluate_with_limits(m, c, kNoLimit_W, kNoLimit_W);
 }
 
-double PowerSplit::generator_output_for_torque_W(double engine_speed_radps, double engine_torque_Nm) const {
-  const VehicleParams& p = vehicle_;
-  const double gen_torque_Nm = -engine_torque_Nm * p.gear_efficiency / p.engine_to_generator_ratio;
-  if (gen_torque_Nm == 0) return 0.0;
-  return -machine_electrical_power_W(p.generator, engine_speed_radps * p.engine_to_generator_ratio, gen_torque_Nm);
+SplitEvaluation PowerSplit::deliver(const Measurement& m, const Command& c, double charge_cap_W) const {
+  const double charge_W =
+      m.wheel_force_demand_N >= 0 ? std::min(m.max_charge_power_W, std::max(0.0, charge_cap_W)) : m.max_charge_power_W;
+  SplitEvaluation r = evaluate_with_limits(m, c, m.max_discharge_power_W, charge_W);
+  // Delivered: the plant has applied the limits; what is left to judge is the traction.
+  r.within_battery_limits = true;
+  r.feasible = r.shortfall_N <= kShortfallTolerance_N;
+  return r;
+}
+
+double PowerSplit::battery_power_W(const Measurement& m, const Command& c) const {
+  return evaluate_with_limits(m, c, kNoLimit_W, kNoLimit_W).battery_power_W;
 }
 
 Command PowerSplit::series(const Measurement& m, double battery_target_W) const {
   const VehicleParams& p = vehicle_;
   const EngineParams& e = p.engine;
-  const double motors_W =
-      motors_electrical_power_W(m.wheel_speed_radps, m.wheel_force_demand_N, nullptr) + p.auxiliary_load_W;
+  const double motors_W = battery_power_W(m, ev());  // motors and auxiliaries
   // Generator output that keeps the battery within its limits.
   const double least_out_W = std::max(0.0, motors_W - m.max_discharge_power_W);
   const double most_out_W = std::max(0.0, motors_W + m.max_charge_power_W);
@@ -174,7 +172,7 @@ Command PowerSplit::parallel(const Measurement& m, double max_charge_W) const {
   const double speed = clutched_speed_radps(m);
   const double wot = engine_max_torque_Nm(vehicle_.engine, speed);
   const double charge_cap_W = std::clamp(max_charge_W, 0.0, m.max_charge_power_W);
-  auto battery_W = [&](double t) { return battery_power_parallel_W(m, speed, t); };
+  auto battery_W = [&](double t) { return battery_power_W(m, Command{Mode::kParallel, speed, t}); };
 
   double torque = efficient_torque_Nm(speed);
   if (battery_W(torque) < -charge_cap_W) {
@@ -199,59 +197,44 @@ Command PowerSplit::engine_only(const Measurement& m) const {
   return Command{Mode::kEngine, e.best_speed_radps_of_power_W(power_W), 0};
 }
 
-SplitEvaluation PowerSplit::evaluate(const Measurement& m, const Command& c) const {
-  const VehicleParams& p = vehicle_;
-  const EngineParams& e = p.engine;
-  SplitEvaluation r;
-  r.mode = c.mode;
-  if ((c.mode == Mode::kParallel || c.mode == Mode::kEngine) && !clutch_possible(m)) r.mode = Mode::kSeries;
-  const double demand_N = m.wheel_force_demand_N;
-  double motors_W = 0;
-  switch (r.mode) {
+SplitChoice PowerSplit::choose(const Measurement& m, Mode mode, const EquivalenceCost& cost,
+                               double charge_cap_W) const {
+  const double lhv_J_per_g = vehicle_.engine.fuel_lhv_J_per_g;
+  SplitChoice best;
+  double best_shortfall_N = std::numeric_limits<double>::infinity();
+  auto consider = [&](const Command& c) {
+    const SplitEvaluation e = deliver(m, c, charge_cap_W);
+    const double p_W = e.battery_power_W;
+    const double valued_W = p_W > 0 ? p_W : p_W * cost.charge_credit;
+    const double cost_gps = e.fuel_gps + cost.factor * valued_W / lhv_J_per_g;
+    if (e.feasible) {
+      if (!best.found || cost_gps < best.cost_gps) best = SplitChoice{c, e, cost_gps, true};
+    } else if (!best.found && e.shortfall_N < best_shortfall_N) {
+      // No feasible candidate yet: keep the one closest to meeting the demand.
+      best_shortfall_N = e.shortfall_N;
+      best = SplitChoice{c, e, cost_gps, false};
+    }
+  };
+  switch (mode) {
     case Mode::kEv:
-      motors_W = motors_electrical_power_W(m.wheel_speed_radps, demand_N, &r.shortfall_N);
+      consider(ev());
       break;
-    case Mode::kSeries: {
-      const double speed = std::clamp(c.engine_speed_radps, e.idle_speed_radps, e.max_speed_radps);
-      const double gen_limit_Nm = -machine_min_torque_Nm(p.generator, speed * p.engine_to_generator_ratio) *
-                                  p.engine_to_generator_ratio / p.gear_efficiency;
-      const double asked = c.mode == Mode::kEngine
-                               ? std::max(0.0, m.wheel_power_demand_W) / std::max(speed, kMinSpeedForTorque_radps)
-                               : c.engine_torque_Nm;
-      r.engine_speed_radps = speed;
-      r.engine_torque_Nm = std::clamp(asked, 0.0, std::min(engine_max_torque_Nm(e, speed), gen_limit_Nm));
-      motors_W = motors_electrical_power_W(m.wheel_speed_radps, demand_N, &r.shortfall_N) -
-                 generator_output_for_torque_W(speed, r.engine_torque_Nm);
+    case Mode::kEngine:
+      consider(engine_only(m));
       break;
-    }
-    case Mode::kParallel: {
-      r.engine_speed_radps = clutched_speed_radps(m);
-      r.engine_torque_Nm = std::clamp(c.engine_torque_Nm, 0.0, engine_max_torque_Nm(e, r.engine_speed_radps));
-      const double engine_force_N = wheel_force_N(p, r.engine_torque_Nm, p.engine_to_wheel_ratio);
-      motors_W = motors_electrical_power_W(m.wheel_speed_radps, demand_N - engine_force_N, &r.shortfall_N);
+    case Mode::kParallel:
+      if (clutch_possible(m)) {
+        const double speed = clutched_speed_radps(m);
+        const double wot = engine_max_torque_Nm(vehicle_.engine, speed);
+        for (const double f : parallel_fractions_) consider(Command{Mode::kParallel, speed, f * wot});
+        break;
+      }
+      [[fallthrough]];  // the plant would deliver series
+    case Mode::kSeries:
+      for (const Command& c : series_candidates_) consider(c);
       break;
-    }
-    case Mode::kEngine: {
-      r.engine_speed_radps = clutched_speed_radps(m);
-      const double wot = engine_max_torque_Nm(e, r.engine_speed_radps);
-      r.engine_torque_Nm =
-          std::clamp(torque_for_wheel_force_Nm(p, std::max(0.0, demand_N), p.engine_to_wheel_ratio), 0.0, wot);
-      motors_W = motors_electrical_power_W(m.wheel_speed_radps, 0.0, nullptr);
-      r.shortfall_N = std::max(0.0, demand_N - wheel_force_N(p, r.engine_torque_Nm, p.engine_to_wheel_ratio));
-      break;
-    }
   }
-  r.battery_power_W = motors_W + p.auxiliary_load_W;
-  if (r.mode != Mode::kEv) {
-    r.fuel_gps = engine_flows(e, std::max(r.engine_speed_radps, e.idle_speed_radps), r.engine_torque_Nm).fuel_gps;
-  }
-  r.within_battery_limits = r.battery_power_W <= m.max_discharge_power_W && r.battery_power_W >= -m.max_charge_power_W;
-  // Regeneration beyond the charge limit is not a reason to refuse a command: the plant
-  // lowers the motors' braking torque and the friction brakes take the rest.
-  const bool regen_cut = demand_N < 0 && r.engine_torque_Nm == 0 && r.battery_power_W < -m.max_charge_power_W;
-  r.feasible = (r.within_battery_limits || regen_cut) && r.battery_power_W <= m.max_discharge_power_W &&
-               r.shortfall_N <= kShortfallTolerance_N;
-  return r;
+  return best;
 }
 
 }  // namespace phevsim

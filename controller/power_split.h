@@ -1,27 +1,29 @@
 // The power split inside a mode (DESIGN §4): once a manager has chosen the operating
 // mode, the engine set-points that realise it, and the quasi-static evaluation of a
-// command with the plant's own models (engine map, machine loss maps, the motors'
-// torque sharing of plant/vehicle.cpp), so that a manager can respect every limit of
-// the Measurement before the plant has to cut anything.
+// command with the plant's own model (plan_powertrain() in plant/vehicle.h: engine map,
+// machine loss maps, the motors' torque sharing, the battery-limit cuts), so that a
+// manager costs a command exactly as the plant will deliver it.
 //
 // Sign convention: battery power at the terminals, > 0 discharge, auxiliaries included.
 // Everything here is allocation-free after construction.
 #pragma once
+
+#include <vector>
 
 #include "plant/table.h"
 #include "plant/vehicle.h"
 
 namespace phevsim {
 
-// What a command would do over the step, by the plant's quasi-static models at the
+// What a command would do over the step, by the plant's quasi-static model at the
 // step's planned speeds (Measurement::wheel_speed_radps).
 struct SplitEvaluation {
   Mode mode = Mode::kEv;  // as the plant resolves it (parallel -> series off the clutch range)
   double engine_speed_radps = 0;
-  double engine_torque_Nm = 0;  // after the plant's clamps (WOT, generator limit)
+  double engine_torque_Nm = 0;  // after the plant's clamps (WOT, generator limit, charge limit when delivered)
   double fuel_gps = 0;          // 0 with the engine off; start fuel not included
   double battery_power_W = 0;   // terminal, auxiliaries included, > 0 discharge
-  double shortfall_N = 0;       // positive wheel demand the motors cannot give (>= 0)
+  double shortfall_N = 0;       // positive wheel demand the powertrain does not give (>= 0)
   bool within_battery_limits = false;
   // Meets a traction demand and stays within the battery's limits (braking shortfall
   // goes to the friction brakes and does not count, nor does regeneration beyond the
@@ -29,10 +31,35 @@ struct SplitEvaluation {
   bool feasible = false;
 };
 
+// How a manager values battery energy against fuel when it chooses a split: the
+// equivalent fuel of a step is
+//   fuel_gps·dt + s · P_battery·dt / LHV        (P_battery > 0: discharge)
+// with charging (P_battery < 0) credited at s · charge_credit (0..1: 0 above a charge
+// ceiling, where stored energy is worth nothing).
+struct EquivalenceCost {
+  double factor = 0;         // s, fuel power per battery power (dimensionless), >= 0
+  double charge_credit = 1;  // fraction of s credited to charging, 0..1
+};
+
+// The least-cost split found in one mode.
+struct SplitChoice {
+  Command command;
+  SplitEvaluation delivered;  // as the plant delivers it (battery-limit cuts applied)
+  double cost_gps = 0;        // equivalent fuel rate, g/s
+  bool found = false;         // some candidate of the mode is feasible
+};
+
 class PowerSplit {
  public:
-  // `vehicle` outlives the split. Precomputes the efficient-torque line (allocates).
-  explicit PowerSplit(const VehicleParams& vehicle);
+  // `vehicle` outlives the split. Precomputes the efficient-torque line and the
+  // candidate grids of choose(): series at `series_levels` engine powers (evenly up to
+  // the engine's maximum, on the best-efficiency line), parallel at `parallel_levels`
+  // + 1 engine torques (0 and evenly up to wide-open throttle at the clutched speed).
+  // Allocates.
+  explicit PowerSplit(const VehicleParams& vehicle, int series_levels = kDefaultSeriesLevels,
+                      int parallel_levels = kDefaultParallelLevels);
+  static constexpr int kDefaultSeriesLevels = 12;
+  static constexpr int kDefaultParallelLevels = 12;
 
   // Engine speed when clutched at this step's planned wheel speed, rad/s.
   double clutched_speed_radps(const Measurement& m) const;
@@ -60,22 +87,33 @@ class PowerSplit {
   // (best-efficiency line for the demand) is used when the plant falls back to series.
   Command engine_only(const Measurement& m) const;
 
-  // The plant's quasi-static view of a command (no battery-limit cuts: they are
-  // reported through within_battery_limits instead).
+  // The plant's quasi-static view of a command without the battery-limit cuts: they are
+  // reported through within_battery_limits instead.
   SplitEvaluation evaluate(const Measurement& m, const Command& c) const;
-  // Terminal power of the two traction motors sharing a wheel force like the plant
-  // does (in proportion to each motor's torque capability), at a wheel speed; the
-  // part of a positive force beyond their capability goes to *shortfall_N. W, > 0 drawn.
-  double motors_electrical_power_W(double wheel_speed_radps, double motor_force_N, double* shortfall_N) const;
+  // What the plant delivers: the same with the Measurement's battery limits applied as
+  // advance() applies them (engine charging lowered first, then the motors), with the
+  // charge limit further capped at `charge_cap_W` for traction demands (>= 0).
+  SplitEvaluation deliver(const Measurement& m, const Command& c, double charge_cap_W) const;
+
+  // Instantaneous equivalent-fuel minimisation inside one mode over the grids fixed at
+  // construction (EV: the one command; engine only: the plant's own split; series:
+  // the engine-power levels; parallel: the torque levels, or the series levels where
+  // the clutch cannot close). Each candidate is costed as delivered (deliver()).
+  // Candidates that leave a traction shortfall are skipped; found = false when none is
+  // left (then the command is the mode's least-shortfall candidate). No allocation.
+  SplitChoice choose(const Measurement& m, Mode mode, const EquivalenceCost& cost, double charge_cap_W) const;
 
   const VehicleParams& vehicle() const { return vehicle_; }
 
  private:
-  double battery_power_parallel_W(const Measurement& m, double engine_speed_radps, double engine_torque_Nm) const;
-  double generator_output_for_torque_W(double engine_speed_radps, double engine_torque_Nm) const;
+  SplitEvaluation evaluate_with_limits(const Measurement& m, const Command& c, double max_discharge_W,
+                                       double max_charge_W) const;
+  double battery_power_W(const Measurement& m, const Command& c) const;
 
   const VehicleParams& vehicle_;
-  Table1D efficient_torque_Nm_;  // over engine speed rad/s
+  Table1D efficient_torque_Nm_;            // over engine speed rad/s
+  std::vector<Command> series_candidates_;  // speed and torque fixed at construction
+  std::vector<double> parallel_fractions_;  // of WOT at the clutched speed
 };
 
 }  // namespace phevsim

@@ -26,6 +26,7 @@ const char* kUsage =
     "  plant                   DDS service: the vehicle of every scenario it is given\n"
     "  controller              DDS service: the energy manager of every scenario\n"
     "  logger                  DDS service: writes trace.csv and summary.json of every scenario\n"
+    "  monitor                 live view of the scenarios running over DDS (read-only)\n"
     "  cycle list              the drive cycles shipped with phevsim\n"
     "  cycle stats CYCLE...    distance, times, speeds and stops of cycles (paper Table 2)\n"
     "  predictor dataset|train the EV-mode SOC forecaster: training data, training\n"
@@ -52,6 +53,7 @@ int dispatch(const std::string& command, const std::vector<std::string>& rest) {
   if (command == "plant") return phevsim::services::plant_main(rest);
   if (command == "controller") return phevsim::services::controller_main(rest);
   if (command == "logger") return phevsim::services::logger_main(rest);
+  if (command == "monitor") return phevsim::services::monitor_main(rest);
   if (command == "rank") return phevsim::rank_command(rest);
   if (command == "predictor") return phevsim::run_predictor_command(rest);
   std::cerr << "phevsim: unknown command '" << command << "'\n" << kUsage;

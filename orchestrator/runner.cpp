@@ -15,6 +15,9 @@ Simulation::Simulation(const LoadedScenario& scenario)
   trip.initial_soh_pct = scenario.spec.initial_soh_pct();
   trip.payload_kg = scenario.spec.payload_kg();
   trip.ambient_temperature_C = scenario.spec.ambient_temperature_c();
+  trip.initial_battery_temperature_C = scenario.spec.has_initial_battery_temperature_c()
+                                           ? scenario.spec.initial_battery_temperature_c()
+                                           : scenario.spec.ambient_temperature_c();
 }
 
 void run_steps(Simulation& sim, const SampledCycle& cycle, const std::vector<StepObserver*>& observers,

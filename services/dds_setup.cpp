@@ -144,4 +144,14 @@ edds::DataReaderQos reader_qos(TopicKind kind) {
   return qos;
 }
 
+edds::DataReaderQos monitor_reader_qos(TopicKind kind) {
+  edds::DataReaderQos qos = reader_qos(kind);
+  if (kind == TopicKind::kState) return qos;
+  qos.reliability().kind = edds::BEST_EFFORT_RELIABILITY_QOS;
+  qos.history().kind = edds::KEEP_LAST_HISTORY_QOS;
+  qos.history().depth = kStepDepth;
+  size_limits(qos.resource_limits(), kStepDepth);
+  return qos;
+}
+
 }  // namespace phevsim::services

@@ -71,5 +71,10 @@ enum class TopicKind {
 };
 eprosima::fastdds::dds::DataWriterQos writer_qos(TopicKind kind);
 eprosima::fastdds::dds::DataReaderQos reader_qos(TopicKind kind);
+// A watcher's reader (`phevsim monitor`) that never slows the lock-step: BEST_EFFORT
+// on the step topics (kStep, kLog; KEEP_LAST kStepDepth per scenario, so it drops
+// samples instead of holding the writer), RELIABLE like reader_qos on kState (a few
+// samples per scenario into KEEP_LAST writers, which never block on a reader).
+eprosima::fastdds::dds::DataReaderQos monitor_reader_qos(TopicKind kind);
 
 }  // namespace phevsim::services

@@ -170,8 +170,14 @@ class Node {
 
   template <typename PubSubType>
   Reader<typename PubSubType::type>& reader(const char* topic_name, TopicKind kind) {
+    return reader<PubSubType>(topic_name, reader_qos(kind));
+  }
+  // A reader with its own QoS (e.g. monitor_reader_qos), which must stay compatible
+  // with the writers of the topic (dds_setup.h).
+  template <typename PubSubType>
+  Reader<typename PubSubType::type>& reader(const char* topic_name, const eprosima::fastdds::dds::DataReaderQos& qos) {
     auto r = std::make_unique<Reader<typename PubSubType::type>>(inbox_, directory_);
-    r->entity = subscriber_->create_datareader(topic<PubSubType>(topic_name), reader_qos(kind), r.get(),
+    r->entity = subscriber_->create_datareader(topic<PubSubType>(topic_name), qos, r.get(),
                                                eprosima::fastdds::dds::StatusMask::all());
     check(r->entity != nullptr, topic_name);
     auto& ref = *r;

@@ -65,5 +65,8 @@ void forget_instance(Writer<T>& writer, const std::string& scenario_id) {
 int plant_main(const std::vector<std::string>& args);
 int controller_main(const std::vector<std::string>& args);
 int logger_main(const std::vector<std::string>& args);
+// `phevsim monitor`: the read-only live view (services/monitor_service.cpp); until
+// SIGINT / SIGTERM, --duration or, with --once, the first snapshot.
+int monitor_main(const std::vector<std::string>& args);
 
 }  // namespace phevsim::services

@@ -23,6 +23,29 @@ foreach(area plant controller orchestrator services)
   endforeach()
 endforeach()
 
+# A foreign subscriber (tests/foreign/): written only from idl/phevsim_dds.idl and plain
+# Fast DDS, it links no phevsim library; its types are generated again for it.
+set(FOREIGN_GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/foreign_gen)
+set(FOREIGN_GEN ${FOREIGN_GEN_DIR}/phevsim_dds.h ${FOREIGN_GEN_DIR}/phevsim_dds.cxx
+                ${FOREIGN_GEN_DIR}/phevsim_ddsPubSubTypes.h ${FOREIGN_GEN_DIR}/phevsim_ddsPubSubTypes.cxx)
+add_custom_command(
+  OUTPUT ${FOREIGN_GEN}
+  COMMAND ${CMAKE_COMMAND} -E make_directory ${FOREIGN_GEN_DIR}
+  COMMAND ${FASTDDSGEN} -d ${FOREIGN_GEN_DIR} -replace ${PHEVSIM_SOURCE_DIR}/idl/phevsim_dds.idl
+  DEPENDS ${PHEVSIM_SOURCE_DIR}/idl/phevsim_dds.idl
+  COMMENT "fastddsgen phevsim_dds.idl (foreign subscriber)"
+  VERBATIM)
+set_source_files_properties(${FOREIGN_GEN_DIR}/phevsim_dds.cxx ${FOREIGN_GEN_DIR}/phevsim_ddsPubSubTypes.cxx
+                            PROPERTIES COMPILE_OPTIONS -w)
+add_executable(phevsim_foreign_subscriber foreign/foreign_subscriber.cpp ${FOREIGN_GEN})
+target_include_directories(phevsim_foreign_subscriber PRIVATE ${FOREIGN_GEN_DIR})
+target_link_libraries(phevsim_foreign_subscriber PRIVATE fastrtps fastcdr Threads::Threads)
+if(TARGET services_foreign_subscriber_test)
+  target_compile_definitions(services_foreign_subscriber_test
+                             PRIVATE PHEVSIM_FOREIGN_SUBSCRIBER="$<TARGET_FILE:phevsim_foreign_subscriber>")
+  add_dependencies(services_foreign_subscriber_test phevsim_foreign_subscriber)
+endif()
+
 # Benchmarks (run with `deploy/dev.sh bench`; speed is never asserted by a test).
 file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
 if(BENCH_SOURCES)

@@ -193,11 +193,14 @@ FuzzyMlParams params(double dwell_s = 5) {
 }
 
 // SOC_pred matters: at 20 % SOC in town, a forecast that the battery lasts keeps EV;
-// a forecast of depletion runs the engine (series, charging).
+// a forecast of depletion runs the engine (series), and with the SOC as far below the
+// final target as the rest of the trip needs, battery energy is dear: it charges.
 TEST(FuzzyMl, ForecastDecidesBetweenEvAndSeries) {
   Fixture f = load(20);
   for (double pred : {60.0, 0.0}) {
-    FuzzyMlManager fz(params(0), f.params, std::make_unique<FixedForecaster>(pred));
+    FuzzyMlParams p = params(0);
+    p.final_soc_target_pct = 40;
+    FuzzyMlManager fz(p, f.params, std::make_unique<FixedForecaster>(pred));
     fz.reset(TripInfo{50e3, 3600, nullptr});
     Command c;
     for (uint64_t k = 0; k < 100; ++k) c = fz.update(at(f, k, 25, 6, 20));
@@ -205,7 +208,8 @@ TEST(FuzzyMl, ForecastDecidesBetweenEvAndSeries) {
       EXPECT_EQ(c.mode, Mode::kEv);
     } else {
       EXPECT_EQ(c.mode, Mode::kSeries);
-      EXPECT_GT(fz.charge_request_W(), 0.0);  // below the final target: charges
+      EXPECT_GT(fz.equivalence_factor(), p.sustain_equivalence_factor);
+      EXPECT_GT(fz.charge_request_W(), 0.0);  // far below the final target: charges
     }
   }
 }
@@ -284,6 +288,26 @@ TEST(FuzzyMl, RouteKnownForecastsTheRouteAhead) {
   EXPECT_NEAR(last[0], route.distance_m.back(), 1e-6);
   fz.update(at(f, 3000, 60, 8, 80));  // half way in time
   EXPECT_NEAR(last[0], route.distance_m.back() - route.distance_m[3000], 1e-6);
+}
+
+
+// The equivalence factor follows the forecast: the more of the rest of the trip's EV
+// charge need the battery holds above the target, the cheaper battery energy; below
+// the target it is dearer than at it.
+TEST(FuzzyMl, EquivalenceFactorFollowsTheForecast) {
+  Fixture f = load(50);
+  FuzzyMlParams p = params();
+  p.final_soc_target_pct = 30;
+  FuzzyMlManager fz(p, f.params, std::make_unique<FixedForecaster>(0.0));
+  double previous = 1e9;
+  for (double pred : {0.0, 10.0, 20.0, 30.0, 40.0}) {  // SOC 50 %: need 50, 40, ... 10 points
+    const double s = fz.equivalence_factor(50, pred);
+    EXPECT_LE(s, previous) << pred;
+    previous = s;
+  }
+  EXPECT_NEAR(fz.equivalence_factor(50, 30), p.min_equivalence_factor, 1e-12);  // lasts the trip
+  EXPECT_NEAR(fz.equivalence_factor(30, 10), p.sustain_equivalence_factor, 1e-12);  // at the target
+  EXPECT_GT(fz.equivalence_factor(25, 5), p.sustain_equivalence_factor);  // below it
 }
 
 }  // namespace

@@ -132,8 +132,7 @@ TEST(PowerSplit, SeriesMeetsTheBatteryTargetWithinLimits) {
         EXPECT_GE(r.battery.terminal_power_W, -m.max_charge_power_W * (1 + 1e-6));
         // A target the engine can make (a generator output of a few kW at least, under
         // the engine's maximum) is met within 1.5 kW by the plant's own maps.
-        const double out_W = split.motors_electrical_power_W(m.wheel_speed_radps, m.wheel_force_demand_N, nullptr) +
-                             f.params.auxiliary_load_W - target_kW * 1e3;
+        const double out_W = split.evaluate(m, split.ev()).battery_power_W - target_kW * 1e3;
         if (out_W > 3e3 && out_W < 0.6 * f.params.engine.max_power_W) {
           EXPECT_NEAR(r.battery.terminal_power_W, target_kW * 1e3, 1.5e3)
               << speed << " km/h " << power << " kW, target " << target_kW << " kW, engine " << c.engine_speed_radps
@@ -181,6 +180,77 @@ TEST(PowerSplit, EfficientTorqueIsEfficient) {
     const double bsfc_half = engine_flows(e, w, 0.5 * wot).fuel_gps / (0.5 * wot * w);
     EXPECT_LE(bsfc, bsfc_half) << w;
   }
+}
+
+
+// What deliver() says is what advance() does: the same plan_powertrain(), the same
+// battery-limit cuts. Steady cruising and braking, so that the speed within the step
+// stays close to the planned one.
+TEST(PowerSplit, DeliveredSplitIsWhatThePlantDelivers) {
+  Fixture f = load(60);
+  PowerSplit split(f.params);
+  for (double speed : {60.0, 110.0}) {
+    for (double power : {-10.0, 5.0, 20.0}) {
+      const Measurement m = at(f, speed, power);
+      const double wot = engine_max_torque_Nm(f.params.engine, split.clutched_speed_radps(m));
+      const Command commands[] = {split.ev(), Command{Mode::kSeries, 300, 150},
+                                  Command{Mode::kParallel, split.clutched_speed_radps(m), 0.9 * wot}};
+      for (const Command& c : commands) {
+        const SplitEvaluation e = split.deliver(m, c, 1e9);
+        VehicleState s = f.state;
+        s.speed_mps = speed * kKmh;
+        s.engine_on = true;
+        const StepRecord r = advance(f.params, s, m, c, kDt_s);
+        EXPECT_EQ(e.mode, r.mode);
+        EXPECT_GE(e.battery_power_W, -m.max_charge_power_W * (1 + 1e-6)) << mode_name(c.mode) << speed << " " << power;
+        EXPECT_NEAR(e.battery_power_W, r.battery.terminal_power_W, 0.02 * std::fabs(r.battery.terminal_power_W) + 300)
+            << mode_name(c.mode) << " " << speed << " km/h " << power << " kW";
+      }
+    }
+  }
+}
+
+// The equivalent-fuel choice inside a mode: the dearer battery energy is, the less of
+// it a split uses (the engine charges more); every choice meets the traction demand
+// and stays within the battery's limits in the plant.
+TEST(PowerSplit, DearerBatteryEnergyMeansLessBatteryUse) {
+  Fixture f = load(50);
+  PowerSplit split(f.params);
+  for (Mode mode : {Mode::kSeries, Mode::kParallel}) {
+    for (double speed : {30.0, 70.0, 120.0}) {
+      for (double power : {5.0, 20.0, 45.0}) {
+        const Measurement m = at(f, speed, power);
+        double previous_W = 1e12;
+        for (double s : {0.0, 1.0, 2.5, 4.0, 10.0}) {
+          const SplitChoice c = split.choose(m, mode, EquivalenceCost{s, 1.0}, 1e9);
+          ASSERT_TRUE(c.found) << mode_name(mode) << " " << speed << " " << power;
+          EXPECT_LE(c.delivered.battery_power_W, previous_W + 1e-6) << mode_name(mode) << " s=" << s;
+          previous_W = c.delivered.battery_power_W;
+          VehicleState st = f.state;
+          st.speed_mps = speed * kKmh;
+          st.engine_on = true;
+          const StepRecord r = advance(f.params, st, m, c.command, kDt_s);
+          EXPECT_LE(r.battery.terminal_power_W, m.max_discharge_power_W * (1 + 1e-6));
+          EXPECT_GE(r.battery.terminal_power_W, -m.max_charge_power_W * (1 + 1e-6));
+          EXPECT_GE(r.wheel_force_N - r.friction_brake_N, m.wheel_force_demand_N - 60.0);
+        }
+      }
+    }
+  }
+}
+
+// With charging worth nothing (above the charge ceiling), the engine does not charge
+// more than the least it must: no candidate that charges beats one that does not when
+// both are feasible at lower fuel.
+TEST(PowerSplit, NoChargeCreditMeansNoChargingWhenTheEngineCanCarryTheDemand) {
+  Fixture f = load(50);
+  PowerSplit split(f.params);
+  const Measurement m = at(f, 100, 30);  // the engine alone can carry 30 kW at 100 km/h
+  const SplitChoice c = split.choose(m, Mode::kParallel, EquivalenceCost{2.5, 0.0}, 1e9);
+  ASSERT_TRUE(c.found);
+  const SplitChoice credited = split.choose(m, Mode::kParallel, EquivalenceCost{2.5, 1.0}, 1e9);
+  EXPECT_GE(c.delivered.battery_power_W, credited.delivered.battery_power_W - 1e-6);
+  EXPECT_LE(c.delivered.fuel_gps, credited.delivered.fuel_gps + 1e-9);
 }
 
 }  // namespace

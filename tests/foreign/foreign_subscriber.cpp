@@ -1,0 +1,287 @@
+// A foreign subscriber: written only from idl/phevsim_dds.idl and docs/dds-interface.md
+// with plain Fast DDS. It links no phevsim library (its types are generated again by
+// fastddsgen for this target) and includes nothing of services/: it is the proof
+// that the documented contract suffices to watch a run.
+//
+// It subscribes to phevsim/vehicle_measurement and phevsim/control_command of the
+// scenario running on --domain / --partition, waits for the logger's
+// phevsim/scenario_summary, then checks every sample it received against the
+// trace.csv the run wrote (--trace):
+//   VehicleMeasurement(k), k >= 1: speed_mps x 3.6 and soc_pct equal the trace's
+//     speed_kmh and soc_pct at step k (to the digits printed: 6 and 9), mode (the
+//     mode delivered in step k-1) equals the trace's mode at step k;
+//   ControlCommand(k): mode equals the trace's mode at step k+1 (the mode the plant
+//     delivered with that command) for at least --min-mode-agreement of the steps.
+// Prints `foreign: ...` lines on stderr; exit status 0 when everything holds.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <condition_variable>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <fastdds/dds/domain/DomainParticipant.hpp>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/subscriber/DataReader.hpp>
+#include <fastdds/dds/subscriber/DataReaderListener.hpp>
+#include <fastdds/dds/subscriber/SampleInfo.hpp>
+#include <fastdds/dds/subscriber/Subscriber.hpp>
+#include <fastdds/dds/topic/Topic.hpp>
+#include <fastdds/dds/topic/TypeSupport.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
+
+#include "phevsim_ddsPubSubTypes.h"
+
+namespace {
+namespace edds = eprosima::fastdds::dds;
+namespace rtps = eprosima::fastrtps::rtps;
+
+// From docs/dds-interface.md: topic names, the modes, the loopback participant.
+constexpr const char* kMeasurementTopic = "phevsim/vehicle_measurement";
+constexpr const char* kCommandTopic = "phevsim/control_command";
+constexpr const char* kSummaryTopic = "phevsim/scenario_summary";
+constexpr const char* kModeNames[] = {"ev", "series", "parallel", "engine"};  // trace.csv's names of 0..3
+constexpr uint32_t kInitialPeersRange = 32;
+constexpr int32_t kMaxInstances = 16;
+constexpr int32_t kMaxSamplesPerInstance = 100000;
+constexpr double kKmhPerMps = 3.6;
+// trace.csv prints speed with %.6g and SOC with %.9g: half a unit of the last digit.
+constexpr double kSpeedPrintedRelativeTolerance = 5.0e-6;
+constexpr double kSocPrintedRelativeTolerance = 5.0e-9;
+// Reliable and volatile: samples before the match are lost; the rest must be most steps.
+constexpr double kMinReceivedFraction = 0.5;
+
+struct Options {
+  int domain = 0;
+  std::string partition;
+  std::string trace;
+  double timeout_s = 120;
+  double min_mode_agreement = 0.99;
+};
+
+template <typename T>
+class Collect final : public edds::DataReaderListener {
+ public:
+  Collect(std::mutex& m, std::condition_variable& cv) : mutex_(m), cv_(cv) {}
+  // Only copies: the main thread does the work.
+  void on_data_available(edds::DataReader* reader) override {
+    edds::SampleInfo info;
+    while (reader->take_next_sample(&scratch_, &info) == ReturnCode_t::RETCODE_OK) {
+      if (!info.valid_data) continue;
+      std::lock_guard<std::mutex> lock(mutex_);
+      samples.push_back(scratch_);
+      cv_.notify_all();
+    }
+  }
+  std::vector<T> samples;  // under the mutex
+
+ private:
+  std::mutex& mutex_;
+  std::condition_variable& cv_;
+  T scratch_;
+};
+
+edds::DomainParticipant* loopback_participant(int domain) {
+  edds::DomainParticipantQos qos = edds::PARTICIPANT_QOS_DEFAULT;
+  qos.name("foreign-subscriber");
+  qos.transport().use_builtin_transports = false;
+  auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
+  auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+  udp->interfaceWhiteList.emplace_back("127.0.0.1");
+  udp->maxInitialPeersRange = kInitialPeersRange;
+  qos.transport().user_transports.push_back(shm);
+  qos.transport().user_transports.push_back(udp);
+  rtps::Locator_t peer;
+  peer.kind = LOCATOR_KIND_UDPv4;
+  rtps::IPLocator::setIPv4(peer, 127, 0, 0, 1);
+  peer.port = 0;
+  qos.wire_protocol().builtin.initialPeersList.push_back(peer);
+  return edds::DomainParticipantFactory::get_instance()->create_participant(domain, qos);
+}
+
+edds::DataReaderQos reader_qos(bool transient_local) {
+  edds::DataReaderQos qos = edds::DATAREADER_QOS_DEFAULT;
+  qos.reliability().kind = edds::RELIABLE_RELIABILITY_QOS;
+  qos.durability().kind = transient_local ? edds::TRANSIENT_LOCAL_DURABILITY_QOS : edds::VOLATILE_DURABILITY_QOS;
+  qos.history().kind = edds::KEEP_ALL_HISTORY_QOS;
+  qos.resource_limits().max_instances = kMaxInstances;
+  qos.resource_limits().max_samples_per_instance = kMaxSamplesPerInstance;
+  qos.resource_limits().max_samples = kMaxInstances * kMaxSamplesPerInstance;
+  qos.resource_limits().allocated_samples = 1024;
+  qos.data_sharing().off();
+  return qos;
+}
+
+struct TraceRow {
+  double speed_kmh = 0;
+  double soc_pct = 0;
+  std::string mode;
+};
+
+// trace.csv by its header: step -> the columns compared.
+std::map<uint64_t, TraceRow> read_trace(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot read");
+  std::string line;
+  std::getline(in, line);
+  std::vector<std::string> names;
+  std::stringstream header(line);
+  for (std::string name; std::getline(header, name, ',');) names.push_back(name);
+  auto column = [&](const char* name) {
+    const auto it = std::find(names.begin(), names.end(), name);
+    if (it == names.end()) throw std::runtime_error(path + ": no column " + name);
+    return static_cast<size_t>(it - names.begin());
+  };
+  const size_t step = column("step"), speed = column("speed_kmh"), soc = column("soc_pct"), mode = column("mode");
+  std::map<uint64_t, TraceRow> rows;
+  while (std::getline(in, line)) {
+    std::vector<std::string> cells;
+    std::stringstream row(line);
+    for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
+    if (cells.size() != names.size()) throw std::runtime_error(path + ": a row of " + std::to_string(cells.size()) + " cells");
+    rows[std::stoull(cells[step])] = TraceRow{std::stod(cells[speed]), std::stod(cells[soc]), cells[mode]};
+  }
+  return rows;
+}
+
+bool same_printed(double value, double printed, double relative_tolerance) {
+  return std::fabs(value - printed) <= relative_tolerance * std::max(std::fabs(value), std::fabs(printed)) + 1e-12;
+}
+
+const char* mode_name(unsigned mode) { return mode < 4 ? kModeNames[mode] : "?"; }
+
+int run(const Options& o) {
+  edds::DomainParticipant* participant = loopback_participant(o.domain);
+  if (participant == nullptr) throw std::runtime_error("cannot create a participant");
+  edds::SubscriberQos sub_qos = edds::SUBSCRIBER_QOS_DEFAULT;
+  if (!o.partition.empty()) sub_qos.partition().push_back(o.partition.c_str());
+  edds::Subscriber* subscriber = participant->create_subscriber(sub_qos);
+  edds::TypeSupport measurement_type(new phevsim::dds::VehicleMeasurementPubSubType());
+  edds::TypeSupport command_type(new phevsim::dds::ControlCommandPubSubType());
+  edds::TypeSupport summary_type(new phevsim::dds::ScenarioSummaryPubSubType());
+  measurement_type.register_type(participant);
+  command_type.register_type(participant);
+  summary_type.register_type(participant);
+  auto* measurement_topic = participant->create_topic(kMeasurementTopic, measurement_type.get_type_name(), edds::TOPIC_QOS_DEFAULT);
+  auto* command_topic = participant->create_topic(kCommandTopic, command_type.get_type_name(), edds::TOPIC_QOS_DEFAULT);
+  auto* summary_topic = participant->create_topic(kSummaryTopic, summary_type.get_type_name(), edds::TOPIC_QOS_DEFAULT);
+  std::mutex mutex;
+  std::condition_variable cv;
+  Collect<phevsim::dds::VehicleMeasurement> measurements(mutex, cv);
+  Collect<phevsim::dds::ControlCommand> commands(mutex, cv);
+  Collect<phevsim::dds::ScenarioSummary> summaries(mutex, cv);
+  auto* r1 = subscriber->create_datareader(measurement_topic, reader_qos(false), &measurements);
+  auto* r2 = subscriber->create_datareader(command_topic, reader_qos(false), &commands);
+  auto* r3 = subscriber->create_datareader(summary_topic, reader_qos(true), &summaries);
+  if (r1 == nullptr || r2 == nullptr || r3 == nullptr) throw std::runtime_error("cannot create the readers");
+  std::cerr << "foreign: ready" << std::endl;
+
+  bool got_summary = false;
+  {
+    std::unique_lock<std::mutex> lock(mutex);
+    got_summary = cv.wait_for(lock, std::chrono::duration<double>(o.timeout_s), [&] { return !summaries.samples.empty(); });
+  }
+  // Entities gone: no callback touches the vectors below any more.
+  participant->delete_contained_entities();
+  edds::DomainParticipantFactory::get_instance()->delete_participant(participant);
+  if (!got_summary) {
+    std::cerr << "foreign: no scenario_summary within " << o.timeout_s << " s\n";
+    return 1;
+  }
+  const auto& summary = summaries.samples.front();
+  const std::string id = summary.scenario_id().to_string();
+  const uint64_t steps = summary.k();
+  const auto trace = read_trace(o.trace);
+  std::cerr << "foreign: scenario " << id << ", " << steps << " steps, ok " << summary.ok() << ", "
+            << measurements.samples.size() << " measurements, " << commands.samples.size() << " commands, "
+            << trace.size() << " trace rows\n";
+  int failures = 0;
+  auto fail = [&](const std::string& what) {
+    if (++failures <= 20) std::cerr << "foreign: MISMATCH " << what << "\n";
+  };
+  if (!summary.ok()) fail("the logger reports a failure: " + summary.detail().to_string());
+  uint64_t compared = 0, received = 0;
+  for (const auto& m : measurements.samples) {
+    if (m.scenario_id().to_string() != id) fail("a measurement of another scenario " + m.scenario_id().to_string());
+    ++received;
+    if (m.k() == 0) continue;  // trace.csv starts after the first step
+    const auto row = trace.find(m.k());
+    if (row == trace.end()) {
+      fail("no trace row at step " + std::to_string(m.k()));
+      continue;
+    }
+    ++compared;
+    if (!same_printed(m.speed_mps() * kKmhPerMps, row->second.speed_kmh, kSpeedPrintedRelativeTolerance)) {
+      fail("step " + std::to_string(m.k()) + ": speed " + std::to_string(m.speed_mps() * kKmhPerMps) +
+           " km/h, trace " + std::to_string(row->second.speed_kmh));
+    }
+    if (!same_printed(m.soc_pct(), row->second.soc_pct, kSocPrintedRelativeTolerance)) {
+      fail("step " + std::to_string(m.k()) + ": SOC " + std::to_string(m.soc_pct()) + " %, trace " +
+           std::to_string(row->second.soc_pct));
+    }
+    if (row->second.mode != mode_name(m.mode())) {
+      fail("step " + std::to_string(m.k()) + ": measured mode " + mode_name(m.mode()) + ", trace " + row->second.mode);
+    }
+  }
+  uint64_t commands_compared = 0, modes_agree = 0;
+  for (const auto& c : commands.samples) {
+    if (c.scenario_id().to_string() != id) fail("a command of another scenario " + c.scenario_id().to_string());
+    const auto row = trace.find(c.k() + 1);
+    if (row == trace.end()) {
+      fail("no trace row after the command of step " + std::to_string(c.k()));
+      continue;
+    }
+    ++commands_compared;
+    modes_agree += row->second.mode == mode_name(c.mode()) ? 1 : 0;
+  }
+  const double agreement = commands_compared > 0 ? static_cast<double>(modes_agree) / commands_compared : 0;
+  std::fprintf(stderr, "foreign: %llu measurements compared, %llu commands compared, command mode = trace mode in %.4f\n",
+               static_cast<unsigned long long>(compared), static_cast<unsigned long long>(commands_compared), agreement);
+  if (received < kMinReceivedFraction * steps) fail("only " + std::to_string(received) + " measurements received");
+  if (commands_compared < kMinReceivedFraction * steps) fail("only " + std::to_string(commands_compared) + " commands received");
+  if (agreement < o.min_mode_agreement) fail("command mode = trace mode in only " + std::to_string(agreement));
+  std::cerr << (failures == 0 ? "foreign: OK\n" : "foreign: FAILED\n");
+  return failures == 0 ? 0 : 1;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  Options o;
+  for (int i = 1; i < argc; ++i) {
+    const std::string a = argv[i];
+    if (i + 1 >= argc) {
+      std::cerr << "usage: " << argv[0]
+                << " --domain N --partition P --trace trace.csv [--timeout S] [--min-mode-agreement F]\n";
+      return 2;
+    }
+    const std::string v = argv[++i];
+    if (a == "--domain") o.domain = std::atoi(v.c_str());
+    else if (a == "--partition") o.partition = v;
+    else if (a == "--trace") o.trace = v;
+    else if (a == "--timeout") o.timeout_s = std::atof(v.c_str());
+    else if (a == "--min-mode-agreement") o.min_mode_agreement = std::atof(v.c_str());
+    else {
+      std::cerr << "foreign: unknown option " << a << "\n";
+      return 2;
+    }
+  }
+  try {
+    const int status = run(o);
+    std::fflush(nullptr);
+    std::_Exit(status);  // Fast DDS' static teardown waits for its threads; nothing is left to free
+  } catch (const std::exception& e) {
+    std::cerr << "foreign: error: " << e.what() << "\n";
+    return 1;
+  }
+}
