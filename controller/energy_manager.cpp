@@ -20,8 +20,7 @@ constexpr double kSecondsPerMinute = 60;
 
 std::unique_ptr<EnergyManager> make_fuzzy_ml(const config::FuzzyMlSpec& c, const VehicleParams& vehicle) {
   FuzzyMlParams p;
-  // Relative paths are taken as given (relative to the working directory): the factory
-  // does not know the scenario file's folder (docs/energy-management.md, known limits).
+  // Paths are absolute: the config loader resolves them against the scenario's folder.
   p.rules_file = c.has_rules_file() ? c.rules_file() : default_fuzzy_rules_path();
   p.forecast_interval_s = c.forecast_interval_s();
   p.route_known = c.route_known();
@@ -32,9 +31,11 @@ std::unique_ptr<EnergyManager> make_fuzzy_ml(const config::FuzzyMlSpec& c, const
   p.recent_window_s = c.recent_window_min() * kSecondsPerMinute;
   p.charge_ceiling_soc_pct = c.charge_ceiling_soc_pct();
   p.max_charge_power_W = c.max_charge_power_kw() * kWPerKw;
-  p.sustain_gain_W_per_pct = c.sustain_gain_kw_per_pct() * kWPerKw;
-  p.opportunistic_charge_W = c.opportunistic_charge_kw() * kWPerKw;
-  p.series_min_power_W = c.series_min_power_kw() * kWPerKw;
+  p.sustain_equivalence_factor = c.sustain_equivalence_factor();
+  p.min_equivalence_factor = c.min_equivalence_factor();
+  p.min_ev_need_pct = c.min_ev_need_pct();
+  p.series_power_levels = static_cast<int>(c.series_power_levels());
+  p.parallel_torque_levels = static_cast<int>(c.parallel_torque_levels());
   auto forecaster = load_soc_forecaster(c.has_model_file() ? c.model_file() : default_soc_predictor_path());
   return std::make_unique<FuzzyMlManager>(p, vehicle, std::move(forecaster));
 }

@@ -106,11 +106,6 @@ struct FuzzyMlParams {
   double min_ev_need_pct = 3.0;  // floor of SOC - SOC_pred near the trip's end, SOC points
   int series_power_levels = PowerSplit::kDefaultSeriesLevels;
   int parallel_torque_levels = PowerSplit::kDefaultParallelLevels;
-  // No longer used (the split is chosen by equivalent fuel); kept so that existing
-  // scenario files and the factory keep working.
-  double sustain_gain_W_per_pct = 4e3;
-  double opportunistic_charge_W = 30e3;
-  double series_min_power_W = 20e3;
   // Vehicle-state features the Measurement does not carry (StateFeatures).
   double soh_pct = 100;
   double payload_kg = 0;
