@@ -191,9 +191,13 @@ class Monitor {
         Watched& w = watched_[id];
         w.steps = c.steps();
         w.step_ns = c.step_ns();
-      } else if (auto it = watched_.find(id); it != watched_.end() && c.action() == dds::CONTROL_ABORT && !it->second.done) {
-        it->second.done = true;
-        it->second.ok = false;
+      } else if (auto it = watched_.find(id); it != watched_.end()) {  // STOP or ABORT
+        if (!it->second.have_step) {
+          watched_.erase(it);  // over before this monitor saw it run (transient local history)
+        } else if (c.action() == dds::CONTROL_ABORT && !it->second.done) {
+          it->second.done = true;
+          it->second.ok = false;
+        }
       }
     }
     steps_.clear();

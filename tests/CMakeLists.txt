@@ -19,7 +19,14 @@ foreach(area plant controller orchestrator services)
     target_compile_definitions(${target} PRIVATE PHEVSIM_SOURCE_DIR="${PHEVSIM_SOURCE_DIR}"
                                                  PHEVSIM_BINARY="$<TARGET_FILE:phevsim>")
     add_dependencies(${target} phevsim)
-    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900)
+    set(extra_properties)
+    if(target MATCHES "^services_(load|dds_run|foreign_subscriber)_test$")
+      # Multi-process DDS runs (up to a dozen processes on a 2-core machine): one at a
+      # time, so that the stop-time bound of the fault tests (2 s) measures the system,
+      # not the contention of other tests.
+      set(extra_properties RUN_SERIAL TRUE)
+    endif()
+    gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 ${extra_properties})
   endforeach()
 endforeach()
 

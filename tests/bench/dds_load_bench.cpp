@@ -25,7 +25,7 @@ using Clock = std::chrono::steady_clock;
 
 constexpr int kLoadDomainBase = 150;  // 150..199: the benchmarks' domains, away from the tests'
 constexpr int kLoadDomainSpan = 50;
-constexpr int kScenarioDuration_s = 300;  // per scenario, 3000 steps of 0.1 s
+constexpr int kScenarioDuration_s = 150;  // per scenario, 1500 steps of 0.1 s
 constexpr int kSpeed_kmh = 60;
 
 int load_domain() { return kLoadDomainBase + ::getpid() % kLoadDomainSpan; }
@@ -115,6 +115,7 @@ BENCHMARK(BM_DdsScenarioFarm)
     ->ArgNames({"scenarios", "monitors"})
     ->Args({1, 0})
     ->Args({16, 0})
+    ->Args({16, 1})
     ->Args({16, 8})
     ->Args({1, 0})
     ->Args({16, 0})

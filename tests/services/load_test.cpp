@@ -217,7 +217,7 @@ TEST(DdsLoad, MonitorsNeverStandInForTheLogger) {
   const std::string path = dir.write(id + ".pbtxt", "name: \"" + id + "\"\nvehicle_file: \"" +
                                                         source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
                                                         "\"\ncycle { constant_speed { speed_kmh: 50 duration_s: 10 } }"
-                                                        "\ncontroller { name: \"cdcs\" }\n");
+                                                        "\ninitial_soc_pct: 60\ncontroller { name: \"cdcs\" }\n");
   const std::string domain = std::to_string(test_domain());
   const std::string group = "no-logger-" + std::to_string(::getpid());
   const auto shm_before = services::fastdds_shm_files();
@@ -250,10 +250,11 @@ TEST(DdsLoad, MonitorsNeverStandInForTheLogger) {
       EXPECT_THAT(e.what(), ::testing::HasSubstr("logger")) << e.what();
     }
     EXPECT_FALSE(std::filesystem::exists(dir.file("out/summary.json")));
+    // Their exit status is not what this test is about (a monitor's on SIGTERM is
+    // checked in EightMonitorsDuringTheRunChangeNothing).
     for (auto& p : others) {
       ::kill(p->pid(), SIGTERM);
-      EXPECT_TRUE(p->wait(kMonitorStopTimeout));
-      EXPECT_EQ(p->exit_status(), 0) << p->err();
+      EXPECT_TRUE(p->wait(kMonitorStopTimeout)) << p->err();
     }
   }
   services::remove_zombie_shm_files(shm_before);
