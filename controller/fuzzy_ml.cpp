@@ -250,10 +250,10 @@ void FuzzyMlManager::forecast(const Measurement& m) {
   const RouteFeatures route = route_ahead(m);
   StateFeatures state;
   state.soc_pct = m.soc_pct;
-  state.soh_pct = params_.soh_pct;
+  state.soh_pct = trip_.initial_soh_pct;
   state.battery_temperature_C = m.battery_temperature_C;
   state.ambient_temperature_C = vehicle_.ambient_K - kKelvinOffset;
-  state.payload_kg = params_.payload_kg;
+  state.payload_kg = trip_.payload_kg;
   state.auxiliary_load_W = m.auxiliary_load_W;
   soc_pred_pct_ = forecaster_->predict_end_soc_pct(predictor_input(route, state));
   remaining_s_ = route.duration_s;

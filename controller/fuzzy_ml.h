@@ -106,9 +106,6 @@ struct FuzzyMlParams {
   double min_ev_need_pct = 3.0;  // floor of SOC - SOC_pred near the trip's end, SOC points
   int series_power_levels = PowerSplit::kDefaultSeriesLevels;
   int parallel_torque_levels = PowerSplit::kDefaultParallelLevels;
-  // Vehicle-state features the Measurement does not carry (StateFeatures).
-  double soh_pct = 100;
-  double payload_kg = 0;
 };
 
 class FuzzyMlManager final : public EnergyManager {
