@@ -13,20 +13,8 @@ namespace {
 constexpr double kDt_s = 0.1;
 constexpr double kKmh = 1 / 3.6;
 
-struct Fixture {
-  config::ScenarioSpec scenario;
-  VehicleParams params;
-  VehicleState state;
-};
-
-Fixture load(double soc_pct) {
-  Fixture f;
-  f.scenario.set_initial_soc_pct(soc_pct);
-  f.params =
-      make_vehicle_params(testing::load_vehicle_spec("outlander_phev_2019.pbtxt"), testing::vehicle_dir(), f.scenario);
-  f.state = make_vehicle_state(f.params, f.scenario);
-  return f;
-}
+using Fixture = testing::VehicleAtRest;
+Fixture load(double soc_pct) { return testing::vehicle_2019_at_rest(soc_pct); }
 
 Measurement at(const Fixture& f, double speed_kmh, double power_kW, bool engine_on = false) {
   Measurement m;

@@ -149,20 +149,8 @@ class FixedForecaster final : public EvSocForecaster {
   PredictorInput* last_;
 };
 
-struct Fixture {
-  config::ScenarioSpec scenario;
-  VehicleParams params;
-  VehicleState state;
-};
-
-Fixture load(double soc_pct) {
-  Fixture f;
-  f.scenario.set_initial_soc_pct(soc_pct);
-  f.params =
-      make_vehicle_params(testing::load_vehicle_spec("outlander_phev_2019.pbtxt"), testing::vehicle_dir(), f.scenario);
-  f.state = make_vehicle_state(f.params, f.scenario);
-  return f;
-}
+using Fixture = testing::VehicleAtRest;
+Fixture load(double soc_pct) { return testing::vehicle_2019_at_rest(soc_pct); }
 
 Measurement at(const Fixture& f, uint64_t k, double speed_kmh, double power_kW, double soc_pct) {
   Measurement m;

@@ -7,38 +7,13 @@
 
 #include "orchestrator/config_loader.h"
 #include "orchestrator/summary.h"
-#include "support/temp_dir.h"
+#include "support/scenario_run.h"
 
 namespace phevsim {
 namespace {
 
-struct Outcome {
-  results::RunSummary summary;
-  double min_soc_pct = 100, max_soc_pct = 0;
-};
-
-class SocRange final : public StepObserver {
- public:
-  void on_step(const Measurement&, const Command&, const StepRecord& r) override {
-    lo = std::min(lo, r.soc_pct);
-    hi = std::max(hi, r.soc_pct);
-  }
-  double lo = 100, hi = 0;
-};
-
-Outcome run(const std::string& scenario_file, const std::function<void(config::ScenarioSpec*)>& edit = {}) {
-  LoadedScenario s = load_scenario(testing::source_path("orchestrator/data/scenarios/" + scenario_file));
-  if (edit) {
-    edit(&s.spec);
-    s.cycle = resolve_cycle(s.spec.cycle(), parent_dir(s.path));
-    s.sampled = sample_cycle(s.cycle, s.spec.step_ns());
-  }
-  Simulation sim = make_simulation(s);
-  SummaryBuilder summary(s.spec.name(), s.sampled.name, s.spec.controller().name(), s.spec.step_ns() * 1e-9);
-  SocRange soc;
-  run_steps(sim, s.sampled, {&summary, &soc});
-  return Outcome{summary.finish(sim.params, sim.state), soc.lo, soc.hi};
-}
+using testing::Outcome;
+using testing::run;
 
 // The whole run's energy balance closes to within 0.5 % of the energy drawn, in
 // charge-depleting (battery mostly), blended and charge-sustaining (fuel mostly) runs.

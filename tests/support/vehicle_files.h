@@ -7,6 +7,8 @@
 #include <google/protobuf/text_format.h>
 #include <gtest/gtest.h>
 
+#include "plant/vehicle.h"
+#include "scenario.pb.h"
 #include "support/temp_dir.h"
 #include "vehicle.pb.h"
 
@@ -18,6 +20,21 @@ inline config::VehicleSpec load_vehicle_spec(const std::string& file) {
   config::VehicleSpec spec;
   EXPECT_TRUE(google::protobuf::TextFormat::ParseFromString(read_text(vehicle_dir() + "/" + file), &spec)) << file;
   return spec;
+}
+
+// The 2019 car at rest with a given SOC (everything else the scenario's defaults).
+struct VehicleAtRest {
+  config::ScenarioSpec scenario;
+  VehicleParams params;
+  VehicleState state;
+};
+
+inline VehicleAtRest vehicle_2019_at_rest(double soc_pct) {
+  VehicleAtRest f;
+  f.scenario.set_initial_soc_pct(soc_pct);
+  f.params = make_vehicle_params(load_vehicle_spec("outlander_phev_2019.pbtxt"), vehicle_dir(), f.scenario);
+  f.state = make_vehicle_state(f.params, f.scenario);
+  return f;
 }
 
 }  // namespace phevsim::testing
