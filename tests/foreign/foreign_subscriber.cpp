@@ -14,6 +14,7 @@
 //     delivered with that command) for at least --min-mode-agreement of the steps.
 // Prints `foreign: ...` lines on stderr; exit status 0 when everything holds.
 #include <algorithm>
+#include <cstdint>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -234,7 +235,10 @@ int run(const Options& o) {
     }
   }
   uint64_t commands_compared = 0, modes_agree = 0;
+  uint64_t first_command_k = UINT64_MAX, last_command_k = 0;
   for (const auto& c : commands.samples) {
+    first_command_k = std::min<uint64_t>(first_command_k, c.k());
+    last_command_k = std::max<uint64_t>(last_command_k, c.k());
     if (c.scenario_id().to_string() != id) fail("a command of another scenario " + c.scenario_id().to_string());
     const auto row = trace.find(c.k() + 1);
     if (row == trace.end()) {
@@ -248,7 +252,16 @@ int run(const Options& o) {
   std::fprintf(stderr, "foreign: %llu measurements compared, %llu commands compared, command mode = trace mode in %.4f\n",
                static_cast<unsigned long long>(compared), static_cast<unsigned long long>(commands_compared), agreement);
   if (received < kMinReceivedFraction * steps) fail("only " + std::to_string(received) + " measurements received");
-  if (commands_compared < kMinReceivedFraction * steps) fail("only " + std::to_string(commands_compared) + " commands received");
+  // A late joiner of a volatile topic misses what was published before it matched (the
+  // run does not wait for foreign readers): what it receives must be every command from
+  // its first one to the run's last step, without a gap.
+  if (commands_compared == 0) fail("no command received");
+  if (commands_compared > 0 &&
+      (commands_compared != last_command_k - first_command_k + 1 || last_command_k + 1 != steps)) {
+    fail("commands of steps " + std::to_string(first_command_k) + ".." + std::to_string(last_command_k) + ": " +
+         std::to_string(commands_compared) + " received, a gap or a missing end (the run has " +
+         std::to_string(steps) + " steps)");
+  }
   if (agreement < o.min_mode_agreement) fail("command mode = trace mode in only " + std::to_string(agreement));
   std::cerr << (failures == 0 ? "foreign: OK\n" : "foreign: FAILED\n");
   return failures == 0 ? 0 : 1;
