@@ -1,5 +1,5 @@
 # Protobuf schemas of configuration and results (DDS topic types arrive with the services).
-set(PHEVSIM_PROTOS options.proto vehicle.proto controllers.proto scenario.proto results.proto)
+set(PHEVSIM_PROTOS options.proto vehicle.proto controllers.proto scenario.proto results.proto farm.proto)
 add_library(phevsim_idl STATIC ${PHEVSIM_PROTOS})
 target_link_libraries(phevsim_idl PUBLIC protobuf::libprotobuf)
 target_include_directories(phevsim_idl PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
