@@ -188,11 +188,23 @@ DriveCycle resolve_cycle(const config::CycleSpec& spec, const std::string& base_
   return cycle;
 }
 
+void validate_config(const std::string& where, const std::string& base_dir, pb::Message* message) {
+  Validator{where, base_dir}.check(*message, nullptr, "", 0);
+  absolutize_files(message, base_dir);
+}
+
 LoadedScenario load_scenario(const std::string& path) {
+  config::ScenarioSpec spec;
+  load_config_file(path, &spec);
+  return load_scenario_spec(std::move(spec), path);
+}
+
+LoadedScenario load_scenario_spec(config::ScenarioSpec spec, const std::string& where) {
   LoadedScenario s;
-  s.path = path;
-  load_config_file(path, &s.spec);
-  const std::string dir = parent_dir(path);
+  s.path = where;
+  s.spec = std::move(spec);
+  const std::string& path = where;
+  const std::string dir = ".";  // every file field is absolute by now
   const auto names = energy_manager_names();
   bool known = false;
   std::string valid;
@@ -204,7 +216,7 @@ LoadedScenario load_scenario(const std::string& path) {
     throw Error(ErrorCode::kConfig, path + ": field 'controller.name': unknown controller '" +
                                         s.spec.controller().name() + "' (valid: " + valid + ")");
   }
-  s.vehicle_path = join_path(dir, s.spec.vehicle_file());
+  s.vehicle_path = s.spec.vehicle_file();
   load_config_file(s.vehicle_path, &s.vehicle);
   const auto& b = s.vehicle.battery();
   if (b.min_soc_pct() >= b.max_soc_pct()) {

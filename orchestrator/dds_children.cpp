@@ -35,29 +35,39 @@ void install_interrupt_handlers() {
 
 bool interrupted() { return g_interrupted != 0; }
 
-ServiceProcesses::ServiceProcesses(int domain_id, const std::string& group, const std::string& exe) {
+ServiceProcesses::ServiceProcesses(int domain_id, const std::string& group, const std::string& exe)
+    : ServiceProcesses(domain_id, group, {{"plant", {"plant"}}, {"controller", {"controller"}}, {"logger", {"logger"}}},
+                       exe) {}
+
+ServiceProcesses::ServiceProcesses(int domain_id, const std::string& group, const std::vector<ChildSpec>& children,
+                                   const std::string& exe) {
   shm_before_ = services::fastdds_shm_files();
   const std::string binary = exe.empty() ? "/proc/self/exe" : exe;
   const std::string domain = std::to_string(domain_id);
   const pid_t parent = ::getpid();
-  for (const char* role : {"plant", "controller", "logger"}) {
+  for (const auto& spec : children) {
+    std::vector<std::string> args = {"phevsim"};
+    args.insert(args.end(), spec.args.begin(), spec.args.end());
+    args.insert(args.end(), {"--domain", domain, "--group", group});
+    std::vector<const char*> argv;
+    for (const auto& a : args) argv.push_back(a.c_str());
+    argv.push_back(nullptr);
     const pid_t pid = ::fork();
     if (pid < 0) {
       stop();
-      throw Error(ErrorCode::kRuntime, std::string("cannot start the ") + role + ": " + std::strerror(errno));
+      throw Error(ErrorCode::kRuntime, "cannot start the " + spec.name + ": " + std::strerror(errno));
     }
     if (pid == 0) {
-      // The child: die with the parent, then become `phevsim ROLE`.
+      // The child: die with the parent, then become `phevsim ARGS`.
       ::prctl(PR_SET_PDEATHSIG, SIGTERM);
       if (::getppid() != parent) ::_exit(1);
       sigset_t none;
       sigemptyset(&none);
       ::sigprocmask(SIG_SETMASK, &none, nullptr);
-      const char* argv[] = {"phevsim", role, "--domain", domain.c_str(), "--group", group.c_str(), nullptr};
-      ::execv(binary.c_str(), const_cast<char* const*>(argv));
+      ::execv(binary.c_str(), const_cast<char* const*>(argv.data()));
       ::_exit(127);
     }
-    children_.push_back(Child{role, pid});
+    children_.push_back(Child{spec.name, pid});
   }
 }
 
@@ -71,15 +81,26 @@ std::vector<pid_t> ServiceProcesses::pids() const {
 
 std::string ServiceProcesses::lost() {
   for (auto& c : children_) {
-    if (c.reaped) return c.role + " (pid " + std::to_string(c.pid) + ") " + describe_exit(c.status);
-    int status = 0;
-    if (::waitpid(c.pid, &status, WNOHANG) == c.pid) {
-      c.reaped = true;
-      c.status = status;
-      return c.role + " (pid " + std::to_string(c.pid) + ") " + describe_exit(status);
-    }
+    if (std::string what = lost(c); !what.empty()) return what;
   }
   return "";
+}
+
+std::string ServiceProcesses::lost(const std::string& name) {
+  for (auto& c : children_) {
+    if (c.role == name) return lost(c);
+  }
+  return "";
+}
+
+std::string ServiceProcesses::lost(Child& c) {
+  if (!c.reaped) {
+    int status = 0;
+    if (::waitpid(c.pid, &status, WNOHANG) != c.pid) return "";
+    c.reaped = true;
+    c.status = status;
+  }
+  return c.role + " (pid " + std::to_string(c.pid) + ") " + describe_exit(c.status);
 }
 
 void ServiceProcesses::stop() {

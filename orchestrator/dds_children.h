@@ -15,12 +15,21 @@ namespace phevsim {
 // Time a child gets to exit after SIGTERM before it is killed.
 constexpr int kChildStopGrace_ms = 1000;
 
+// A child to start: `phevsim ARGS... --domain D --group G`, known as `name`.
+struct ChildSpec {
+  std::string name;
+  std::vector<std::string> args;
+};
+
 class ServiceProcesses {
  public:
   // Starts the three services on `domain_id` in the DDS partition `group`; `exe` is
   // the phevsim binary (empty: /proc/self/exe). Each child gets SIGTERM if this
   // process dies. Throws Error(kRuntime) if a child cannot be started.
   ServiceProcesses(int domain_id, const std::string& group, const std::string& exe = "");
+  // Any set of children (a farm's logger and workers).
+  ServiceProcesses(int domain_id, const std::string& group, const std::vector<ChildSpec>& children,
+                   const std::string& exe = "");
   ~ServiceProcesses();  // stop()
   ServiceProcesses(const ServiceProcesses&) = delete;
   ServiceProcesses& operator=(const ServiceProcesses&) = delete;
@@ -28,6 +37,8 @@ class ServiceProcesses {
   // "" while every child runs, else which one ended and how, e.g.
   // "plant (pid 1234) was killed by signal 9". Cheap: one waitpid per child.
   std::string lost();
+  // The same for the child called `name` only.
+  std::string lost(const std::string& name);
   // SIGTERM to the children still running, SIGKILL after kChildStopGrace_ms, reap
   // them, then remove the zombie Fast DDS shared-memory files that appeared since
   // the start (call after this process' own participants are gone). Idempotent.
@@ -41,6 +52,7 @@ class ServiceProcesses {
     bool reaped = false;
     int status = 0;
   };
+  std::string lost(Child& child);
   std::vector<Child> children_;
   std::set<std::string> shm_before_;
   bool stopped_ = false;

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "orchestrator/cycle_command.h"
+#include "orchestrator/farm_command.h"
 #include "orchestrator/predictor_command.h"
 #include "orchestrator/rank_command.h"
 #include "orchestrator/run_command.h"
@@ -26,6 +27,8 @@ const char* kUsage =
     "  plant                   DDS service: the vehicle of every scenario it is given\n"
     "  controller              DDS service: the energy manager of every scenario\n"
     "  logger                  DDS service: writes trace.csv and summary.json of every scenario\n"
+    "  farm FARM.pbtxt         run a sweep of scenarios on workers; one table of results\n"
+    "  worker                  DDS service: hosts many farm scenarios at once\n"
     "  monitor                 live view of the scenarios running over DDS (read-only)\n"
     "  cycle list              the drive cycles shipped with phevsim\n"
     "  cycle stats CYCLE...    distance, times, speeds and stops of cycles (paper Table 2)\n"
@@ -54,6 +57,8 @@ int dispatch(const std::string& command, const std::vector<std::string>& rest) {
   if (command == "controller") return phevsim::services::controller_main(rest);
   if (command == "logger") return phevsim::services::logger_main(rest);
   if (command == "monitor") return phevsim::services::monitor_main(rest);
+  if (command == "worker") return phevsim::services::worker_main(rest);
+  if (command == "farm") return phevsim::farm_command(rest);
   if (command == "rank") return phevsim::rank_command(rest);
   if (command == "predictor") return phevsim::run_predictor_command(rest);
   std::cerr << "phevsim: unknown command '" << command << "'\n" << kUsage;

@@ -20,16 +20,27 @@ Simulation::Simulation(const LoadedScenario& scenario)
                                            : scenario.spec.ambient_temperature_c();
 }
 
-void run_steps(Simulation& sim, const SampledCycle& cycle, const std::vector<StepObserver*>& observers,
-               const std::function<void(uint64_t step)>& progress, uint64_t progress_every) {
-  const double dt_s = static_cast<double>(cycle.step_ns) * 1e-9;
+void begin(Simulation& sim, const std::vector<StepObserver*>& observers) {
   sim.manager->reset(sim.trip);
   for (auto* o : observers) o->on_start(sim.params, sim.state);
+}
+
+StepRecord step(Simulation& sim, const SampledCycle& cycle, uint64_t k, const std::vector<StepObserver*>& observers,
+                Command* applied) {
+  const double dt_s = static_cast<double>(cycle.step_ns) * 1e-9;
+  const Measurement m = measure(sim.params, sim.state, cycle, k);
+  const Command c = sim.manager->update(m);
+  const StepRecord r = advance(sim.params, sim.state, m, c, dt_s);
+  for (auto* o : observers) o->on_step(m, c, r);
+  if (applied != nullptr) *applied = c;
+  return r;
+}
+
+void run_steps(Simulation& sim, const SampledCycle& cycle, const std::vector<StepObserver*>& observers,
+               const std::function<void(uint64_t step)>& progress, uint64_t progress_every) {
+  begin(sim, observers);
   for (uint64_t k = 0; k < cycle.steps; ++k) {
-    const Measurement m = measure(sim.params, sim.state, cycle, k);
-    const Command c = sim.manager->update(m);
-    const StepRecord r = advance(sim.params, sim.state, m, c, dt_s);
-    for (auto* o : observers) o->on_step(m, c, r);
+    step(sim, cycle, k, observers);
     if (progress && progress_every > 0 && (k + 1) % progress_every == 0) progress(k + 1);
   }
 }

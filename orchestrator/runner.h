@@ -38,6 +38,15 @@ struct Simulation {
 };
 inline Simulation make_simulation(const LoadedScenario& scenario) { return Simulation(scenario); }
 
+// The two halves of a run, for hosts that interleave many simulations (a farm
+// worker's lanes): begin() resets the manager for the trip and shows the initial
+// state to the observers; step() runs step k (measure, the manager's command,
+// advance to k+1) and shows it to them; `applied` (may be null) receives the command.
+// run_steps is begin() then step() for every k.
+void begin(Simulation& sim, const std::vector<StepObserver*>& observers);
+StepRecord step(Simulation& sim, const SampledCycle& cycle, uint64_t k, const std::vector<StepObserver*>& observers,
+                Command* applied = nullptr);
+
 // Steps k = 0 .. steps-1. `progress` (may be empty) is called every `progress_every` steps.
 void run_steps(Simulation& sim, const SampledCycle& cycle, const std::vector<StepObserver*>& observers,
                const std::function<void(uint64_t step)>& progress = {}, uint64_t progress_every = 0);

@@ -29,6 +29,7 @@ edds::DomainParticipantQos loopback_participant_qos(const std::string& name) {
   // where multicast discovery may go: never a real interface).
   qos.transport().use_builtin_transports = false;
   auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
+  shm->segment_size(kSharedMemorySegment_bytes);
   auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList.emplace_back("127.0.0.1");
   udp->maxInitialPeersRange = kMaxLocalParticipants;
@@ -69,6 +70,11 @@ void common_qos(Qos& qos, TopicKind kind) {
       qos.durability().kind = edds::VOLATILE_DURABILITY_QOS;
       qos.history().kind = edds::KEEP_ALL_HISTORY_QOS;
       size_limits(qos.resource_limits(), kStepDoneBacklog);
+      break;
+    case TopicKind::kBatch:
+      qos.durability().kind = edds::VOLATILE_DURABILITY_QOS;
+      qos.history().kind = edds::KEEP_ALL_HISTORY_QOS;
+      size_limits(qos.resource_limits(), kBatchBacklog);
       break;
     case TopicKind::kState:
       qos.durability().kind = edds::TRANSIENT_LOCAL_DURABILITY_QOS;

@@ -28,6 +28,12 @@ constexpr const char* kVehicleMeasurement = "phevsim/vehicle_measurement";
 constexpr const char* kControlCommand = "phevsim/control_command";
 constexpr const char* kStepDone = "phevsim/step_done";
 constexpr const char* kScenarioSummary = "phevsim/scenario_summary";
+// Farms (docs/farms.md).
+constexpr const char* kWorkerStatus = "phevsim/worker_status";
+constexpr const char* kLaneAssignment = "phevsim/lane_assignment";
+constexpr const char* kFarmTick = "phevsim/farm_tick";
+constexpr const char* kWorkerReport = "phevsim/worker_report";
+constexpr const char* kStepBatch = "phevsim/step_batch";
 }  // namespace topic
 
 // Sizes of the QoS. max_instances must be sized: Fast DDS' default of 10 keyed
@@ -36,6 +42,11 @@ constexpr int32_t kMaxScenarios = 1024;         // keyed instances per topic
 constexpr int32_t kStepDepth = 8;               // lock-step topics: at most 1-2 samples per scenario in flight
 constexpr int32_t kStateDepth = 8;              // control / status / summary (transient local)
 constexpr int32_t kStepDoneBacklog = 1024;      // StepDone samples a slow logger may lag, per scenario
+constexpr int32_t kBatchBacklog = 4;            // step batches / assignments in flight per scenario
+// Shared-memory segment of each participant: a worker publishes a batch of up to
+// 100 steps (~50 kB) for each of its lanes per exchange; Fast DDS' 512 kB default
+// would hold only ten of them.
+constexpr uint32_t kSharedMemorySegment_bytes = 32u * 1024u * 1024u;
 constexpr int32_t kBlockingTimeLimit_s = 5;     // a writer blocked this long on a full history fails
 constexpr uint32_t kHeartbeatPeriod_ms = 100;   // bounds the stall after a lost sample
 // Participant liveliness: a process that dies without saying goodbye is dropped by
@@ -67,7 +78,8 @@ void destroy_participant(eprosima::fastdds::dds::DomainParticipant* participant)
 enum class TopicKind {
   kStep,   // tick, measurement, command: reliable, volatile, keep last kStepDepth
   kLog,    // step_done: reliable, volatile, keep all (a logger never misses a step)
-  kState,  // scenario_control, service_status, scenario_summary: reliable, transient local
+  kState,  // scenario_control, service_status, scenario_summary, worker_status: reliable, transient local
+  kBatch,  // lane_assignment, step_batch: reliable, volatile, keep all, kBatchBacklog per scenario
 };
 eprosima::fastdds::dds::DataWriterQos writer_qos(TopicKind kind);
 eprosima::fastdds::dds::DataReaderQos reader_qos(TopicKind kind);

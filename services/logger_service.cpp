@@ -1,7 +1,10 @@
 // `phevsim logger`: the observer (DESIGN §3 rule 6). For every scenario it hosts it
-// feeds each StepDone(k), in step order, to the same SummaryBuilder and TraceWriter
-// as the in-process runner, writes trace.csv and summary.json atomically after the
-// last step, and publishes the ScenarioSummary the orchestrator waits for.
+// feeds each step, in step order, to the same SummaryBuilder and TraceWriter as the
+// in-process runner, writes trace.csv and summary.json atomically after the last
+// step, and publishes the ScenarioSummary the orchestrator (or farm) waits for.
+// Steps arrive one by one (StepDone, `phevsim run`) or in batches from farm workers
+// (StepBatch, `phevsim farm`; the scenario comes with its LaneAssignment).
+#include <deque>
 #include <map>
 #include <memory>
 
@@ -14,35 +17,46 @@
 #include "orchestrator/trace_writer.h"
 #include "phevsim_ddsPubSubTypes.h"
 #include "plant/data_root.h"
+#include "plant/error.h"
+#include "scenario.pb.h"
 #include "services/convert.h"
 #include "services/service_common.h"
 
 namespace phevsim::services {
 namespace {
 
+// Summaries published and not yet unregistered: the farm or orchestrator reads each
+// within milliseconds; older instances are freed so that a farm of thousands of
+// scenarios stays within kMaxScenarios instances.
+constexpr size_t kSummariesKept = 256;
+
 struct HostedLog {
-  HostedLog(const dds::ScenarioControl& start)
-      : scenario(load_scenario(start.scenario_path().to_string())),
-        sim(make_simulation(scenario)),
-        write_files(start.write_files()),
+  HostedLog(LoadedScenario loaded, bool write, std::string out_dir, uint32_t attempt_number = 0)
+      : scenario(std::move(loaded)),
+        params(make_vehicle_params(scenario.vehicle, parent_dir(scenario.vehicle_path), scenario.spec)),
+        initial_state(make_vehicle_state(params, scenario.spec)),
+        write_files(write),
         trace_on(write_files && scenario.spec.output().write_trace()),
-        output_dir(start.output_dir().to_string()),
+        output_dir(std::move(out_dir)),
         summary(scenario.spec.name(), scenario.sampled.name, scenario.spec.controller().name(),
                 static_cast<double>(scenario.sampled.step_ns) * 1e-9),
         trace(scenario.sampled.step_ns, scenario.spec.output().trace_every_n_steps(),
               trace_on ? scenario.sampled.steps : 0),
-        final_state(sim.state) {
-    summary.on_start(sim.params, sim.state);
-    trace.on_start(sim.params, sim.state);
+        final_state(initial_state),
+        attempt(attempt_number) {
+    summary.on_start(params, initial_state);
+    trace.on_start(params, initial_state);
   }
   LoadedScenario scenario;
-  Simulation sim;  // the parameters and the initial state, as the plant has them
+  VehicleParams params;  // the parameters and the initial state, as the plant has them
+  VehicleState initial_state;
   bool write_files;
   bool trace_on;
   std::string output_dir;
   SummaryBuilder summary;
   TraceWriter trace;
   VehicleState final_state;  // what the summary reads of it: the battery's state of health
+  uint32_t attempt;          // farm scenarios: the attempt being logged
   uint64_t next_k = 0;
   bool ready = false;
   bool finished = false;
@@ -54,6 +68,8 @@ class LoggerService {
       : node_(o.domain_id, "logger", o.group),
         control_(node_.reader<dds::ScenarioControlPubSubType>(topic::kScenarioControl, TopicKind::kState)),
         done_(node_.reader<dds::StepDonePubSubType>(topic::kStepDone, TopicKind::kLog)),
+        assignments_(node_.reader<dds::LaneAssignmentPubSubType>(topic::kLaneAssignment, TopicKind::kBatch)),
+        batches_(node_.reader<dds::StepBatchPubSubType>(topic::kStepBatch, TopicKind::kBatch)),
         summary_(node_.writer<dds::ScenarioSummaryPubSubType>(topic::kScenarioSummary, TopicKind::kState)),
         status_writer_(node_.writer<dds::ServiceStatusPubSubType>(topic::kServiceStatus, TopicKind::kState)),
         status_(status_writer_, dds::ROLE_LOGGER, "logger") {}
@@ -63,6 +79,8 @@ class LoggerService {
       node_.inbox().wait_for(std::chrono::milliseconds(kPollPeriod_ms));
       handle_controls();
       handle_steps();
+      handle_assignments();
+      handle_batches();
       announce_ready();
     }
   }
@@ -76,7 +94,8 @@ class LoggerService {
       if (c.action() == dds::CONTROL_START) {
         if (hosted_.count(id)) continue;
         try {
-          hosted_[id] = std::make_unique<HostedLog>(c);
+          hosted_[id] = std::make_unique<HostedLog>(load_scenario(c.scenario_path().to_string()), c.write_files(),
+                                                    c.output_dir().to_string());
         } catch (const std::exception& e) {
           status_.report(id, 0, dds::STATE_FAILED, std::string("logger cannot load the scenario: ") + e.what());
         }
@@ -107,17 +126,100 @@ class LoggerService {
         status_.reject(id, s.k(), "StepDone(" + std::to_string(s.k()) + "): " + wrong);
         continue;
       }
-      Measurement m;  // the observers read the step number of it
-      m.step = s.k();
-      m.time_ns = s.k() * h.scenario.sampled.step_ns;
-      const Command c = command_from_dds(s);
-      const StepRecord r = record_from_dds(s);
-      h.summary.on_step(m, c, r);
-      if (h.trace_on) h.trace.on_step(m, c, r);
-      h.final_state.battery.soh_capacity_frac = s.soh_capacity_frac();
-      h.final_state.battery.resistance_factor = s.resistance_factor();
-      ++h.next_k;
-      if (h.next_k == h.scenario.sampled.steps) finish(id, h);
+      if (log_step(s, h)) finish(id, h);
+    }
+  }
+
+  // Feeds one checked step (s.k() == h.next_k) to the observers; true after the last.
+  static bool log_step(const dds::StepDone& s, HostedLog& h) {
+    Measurement m;  // the observers read the step number of it
+    m.step = s.k();
+    m.time_ns = s.k() * h.scenario.sampled.step_ns;
+    const Command c = command_from_dds(s);
+    const StepRecord r = record_from_dds(s);
+    h.summary.on_step(m, c, r);
+    if (h.trace_on) h.trace.on_step(m, c, r);
+    h.final_state.battery.soh_capacity_frac = s.soh_capacity_frac();
+    h.final_state.battery.resistance_factor = s.resistance_factor();
+    ++h.next_k;
+    return h.next_k == h.scenario.sampled.steps;
+  }
+
+  // Farm scenarios: a new attempt starts the scenario's log anew.
+  void handle_assignments() {
+    assignments_in_.clear();
+    assignments_.drain(assignments_in_);
+    for (const auto& a : assignments_in_) {
+      const std::string id = id_of(a);
+      if (a.worker().size() == 0) continue;  // a cancellation: for the workers
+      auto it = farm_logs_.find(id);
+      if (it != farm_logs_.end() && it->second->attempt >= a.attempt()) continue;
+      farm_logs_.erase(id);
+      try {
+        config::ScenarioSpec spec;
+        const auto& bytes = a.scenario_protobuf();
+        if (!spec.ParseFromArray(bytes.data(), static_cast<int>(bytes.size()))) {
+          throw Error(ErrorCode::kInput, "the assignment's scenario is not a valid ScenarioSpec");
+        }
+        validate_config("scenario " + id, ".", &spec);
+        farm_logs_[id] = std::make_unique<HostedLog>(load_scenario_spec(std::move(spec), "scenario " + id),
+                                                     a.write_files(), a.output_dir().to_string(), a.attempt());
+      } catch (const std::exception& e) {
+        publish_summary(id, 0, nullptr, std::string("logger cannot load the scenario: ") + e.what());
+        continue;
+      }
+      // Batches that arrived before their assignment (another writer, another topic).
+      auto early = early_.find(id);
+      if (early == early_.end()) continue;
+      std::vector<dds::StepBatch> pending = std::move(early->second);
+      early_.erase(early);
+      for (const auto& b : pending) log_batch(b);
+    }
+  }
+
+  void handle_batches() {
+    batches_in_.clear();
+    batches_.drain(batches_in_);
+    for (const auto& b : batches_in_) log_batch(b);
+  }
+
+  void log_batch(const dds::StepBatch& b) {
+    const std::string id = id_of(b);
+    auto it = farm_logs_.find(id);
+    if (it == farm_logs_.end() || it->second->attempt < b.attempt()) {
+      early_[id].push_back(b);
+      return;
+    }
+    HostedLog& h = *it->second;
+    if (h.attempt > b.attempt() || h.finished) return;  // an attempt given up, or one already logged
+    if (b.failed()) {
+      publish_summary(id, b.k_first(), nullptr, b.detail().to_string());
+      farm_logs_.erase(it);
+      return;
+    }
+    if (b.k_first() != h.next_k) {
+      publish_summary(id, h.next_k, nullptr,
+                      "logger: steps " + std::to_string(h.next_k) + ".. missing (got " + std::to_string(b.k_first()) + ")");
+      farm_logs_.erase(it);
+      return;
+    }
+    for (const auto& s : b.steps()) {
+      std::string wrong = check_step_done(s);
+      if (!wrong.empty()) {
+        publish_summary(id, h.next_k, nullptr, "logger: StepDone(" + std::to_string(h.next_k) + "): " + wrong);
+        farm_logs_.erase(it);
+        return;
+      }
+      if (s.k() != h.next_k) {
+        publish_summary(id, h.next_k, nullptr, "logger: a batch out of step order");
+        farm_logs_.erase(it);
+        return;
+      }
+      if (log_step(s, h)) {
+        finish(id, h);
+        farm_logs_.erase(it);
+        return;
+      }
     }
   }
 
@@ -133,39 +235,60 @@ class LoggerService {
 
   void finish(const std::string& id, HostedLog& h) {
     h.finished = true;
-    summary_out_ = dds::ScenarioSummary();
-    summary_out_.scenario_id(id);
-    summary_out_.k(h.next_k);
     try {
-      const results::RunSummary result = h.summary.finish(h.sim.params, h.final_state);
+      const results::RunSummary result = h.summary.finish(h.params, h.final_state);
       if (h.write_files) {
         make_directories(h.output_dir);
         if (h.trace_on) write_file_atomically(join_path(h.output_dir, "trace.csv"), h.trace.csv());
         write_file_atomically(join_path(h.output_dir, "summary.json"), summary_to_json(result));
-        summary_out_.output_dir(h.output_dir);
       }
-      std::string bytes;
-      result.SerializeToString(&bytes);
-      summary_out_.summary_protobuf().assign(bytes.begin(), bytes.end());
-      summary_out_.ok(true);
       spdlog::info("{}: {} steps logged{}", id, h.next_k, h.write_files ? ", files in " + h.output_dir : "");
+      publish_summary(id, h.next_k, &result, "", h.write_files ? h.output_dir : "");
     } catch (const std::exception& e) {
-      summary_out_.ok(false);
-      summary_out_.detail(std::string(e.what()).substr(0, dds::kDetailMaxLength));
       status_.report(id, h.next_k, dds::STATE_FAILED, std::string("logger: ") + e.what());
+      publish_summary(id, h.next_k, nullptr, e.what());
+    }
+  }
+
+  // The acknowledgement: `result` when the files are written, else why not.
+  void publish_summary(const std::string& id, uint64_t k, const results::RunSummary* result, const std::string& detail,
+                       const std::string& output_dir = "") {
+    summary_out_ = dds::ScenarioSummary();
+    summary_out_.scenario_id(id);
+    summary_out_.k(k);
+    summary_out_.ok(result != nullptr);
+    summary_out_.output_dir(output_dir);
+    summary_out_.detail(detail.substr(0, dds::kDetailMaxLength));
+    if (result != nullptr) {
+      std::string bytes;
+      result->SerializeToString(&bytes);
+      summary_out_.summary_protobuf().assign(bytes.begin(), bytes.end());
     }
     if (!summary_.write(summary_out_)) spdlog::error("{}: cannot publish the summary", id);
+    published_.push_back(id);
+    if (published_.size() > kSummariesKept) {
+      // Still hosted (a `phevsim run` scenario awaiting STOP): its instance stays.
+      if (hosted_.count(published_.front()) == 0) forget_instance(summary_, published_.front());
+      published_.pop_front();
+    }
   }
 
   Node node_;
   Reader<dds::ScenarioControl>& control_;
   Reader<dds::StepDone>& done_;
+  Reader<dds::LaneAssignment>& assignments_;
+  Reader<dds::StepBatch>& batches_;
   Writer<dds::ScenarioSummary>& summary_;
   Writer<dds::ServiceStatus>& status_writer_;
   StatusReporter status_;
   std::map<std::string, std::unique_ptr<HostedLog>> hosted_;
   std::vector<dds::ScenarioControl> controls_;
   std::vector<dds::StepDone> steps_;
+  std::map<std::string, std::unique_ptr<HostedLog>> farm_logs_;
+  std::map<std::string, std::vector<dds::StepBatch>> early_;
+  std::vector<dds::LaneAssignment> assignments_in_;
+  std::vector<dds::StepBatch> batches_in_;
+  std::deque<std::string> published_;
   dds::ScenarioSummary summary_out_;
 };
 

@@ -68,5 +68,7 @@ int logger_main(const std::vector<std::string>& args);
 // `phevsim monitor`: the read-only live view (services/monitor_service.cpp); until
 // SIGINT / SIGTERM, --duration or, with --once, the first snapshot.
 int monitor_main(const std::vector<std::string>& args);
+// `phevsim worker`: hosts many farm scenarios (services/worker_service.cpp).
+int worker_main(const std::vector<std::string>& args);
 
 }  // namespace phevsim::services

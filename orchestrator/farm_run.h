@@ -1,0 +1,67 @@
+// The farm's clock and scheduler over DDS (docs/farms.md): finds workers by their
+// WorkerStatus, hands each scenario to a worker lane (LaneAssignment), steps every
+// worker's lanes in lock step by batches of steps (FarmTick -> WorkerReport), and
+// takes each scenario's result from the logger (ScenarioSummary) once its files
+// are written. A lost worker's unfinished scenarios run again elsewhere.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "results.pb.h"
+#include "scenario.pb.h"
+
+namespace phevsim {
+
+struct FarmJob {
+  std::string id;                      // DDS key, unique in the farm, <= 63 characters
+  std::string label;                   // for messages
+  const config::ScenarioSpec* spec;    // validated, files absolute; outlives the run
+  std::string output_dir;              // absolute
+  uint64_t steps = 0;
+};
+
+struct FarmResult {
+  bool ok = false;           // false: failed, `reason` says why
+  std::string reason;
+  uint32_t attempts = 0;     // 1 unless a worker was lost while running it
+  std::string workers;       // the workers that ran it, ';'-separated, last one last
+  bool has_summary = false;  // the logger's summary (also for a cycle not followed)
+  results::RunSummary summary;
+};
+
+struct FarmProgress {
+  size_t total = 0, done = 0, failed = 0, running = 0;
+  uint64_t steps_total = 0, steps_done = 0;
+  double elapsed_s = 0;
+  double steps_per_s = 0;  // scenario-steps per second of this run
+  size_t workers = 0;
+};
+
+struct FarmRunOptions {
+  int domain_id = 0;
+  std::string group;  // DDS partition shared with the logger and the workers
+  bool write_files = true;
+  uint32_t steps_per_exchange = 100;
+  size_t min_workers = 1;  // scheduling starts once this many workers are usable
+  // For workers this process started: "" while `worker` runs, else how it ended.
+  std::function<std::string(const std::string& worker)> local_worker_lost;
+  // "" while the logger runs (embedded), else how it ended.
+  std::function<std::string()> logger_lost;
+  // Called once per scenario, in completion order, from the scheduler's thread.
+  std::function<void(size_t job, const FarmResult&)> on_result;
+  std::function<void(const FarmProgress&)> progress;  // every kProgressPeriod_ms
+  int worker_wait_ms = 60000;  // no usable worker for this long while scenarios wait
+  int stall_timeout_ms = 30000;  // a worker that answers no tick for this long is lost
+  uint32_t max_attempts = 3;
+};
+constexpr int kProgressPeriod_ms = 250;
+
+// Runs every job; returns when each has a result. Throws Error(kRuntime) when the
+// logger is lost or no worker appears, or on SIGINT / SIGTERM (results already
+// given to on_result stay valid).
+void run_farm(const std::vector<FarmJob>& jobs, const FarmRunOptions& options);
+
+}  // namespace phevsim
