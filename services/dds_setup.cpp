@@ -30,6 +30,7 @@ edds::DomainParticipantQos loopback_participant_qos(const std::string& name) {
   qos.transport().use_builtin_transports = false;
   auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
   shm->segment_size(kSharedMemorySegment_bytes);
+  shm->port_queue_capacity(kSharedMemoryPortQueue);
   auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList.emplace_back("127.0.0.1");
   udp->maxInitialPeersRange = kMaxLocalParticipants;
@@ -140,7 +141,8 @@ void destroy_participant(edds::DomainParticipant* participant) {
 edds::DataWriterQos writer_qos(TopicKind kind) {
   edds::DataWriterQos qos = edds::DATAWRITER_QOS_DEFAULT;
   common_qos(qos, kind);
-  qos.reliable_writer_qos().times.heartbeatPeriod = from_ms(kHeartbeatPeriod_ms);
+  qos.reliable_writer_qos().times.heartbeatPeriod =
+      from_ms(kind == TopicKind::kBatch ? kBatchHeartbeatPeriod_ms : kHeartbeatPeriod_ms);
   return qos;
 }
 
