@@ -25,6 +25,9 @@ using Clock = std::chrono::steady_clock;
 
 constexpr int kWaitSlice_ms = 20;
 constexpr int kLoggerWait_ms = 30000;
+// A tick unanswered this long is sent again (same seq; the worker answers a repeated
+// tick with its report again): a sample lost with a dying peer is not always repaired.
+constexpr int kTickResend_ms = 250;
 
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
 int64_t ms_since(Clock::time_point t) {
@@ -69,7 +72,8 @@ struct WorkerTrack {
   std::set<size_t> jobs;  // assigned, not yet reported over
   bool tick_in_flight = false;
   uint64_t seq = 0;
-  Clock::time_point tick_time;
+  Clock::time_point tick_time;  // first sent
+  Clock::time_point tick_sent;  // last sent
 };
 
 class FarmScheduler {
@@ -78,7 +82,7 @@ class FarmScheduler {
       : jobs_(jobs),
         o_(o),
         node_(o.domain_id, "farm", o.group, &departures_),
-        assign_(node_.writer<dds::LaneAssignmentPubSubType>(topic::kLaneAssignment, TopicKind::kBatch)),
+        assign_(node_.writer<dds::LaneAssignmentPubSubType>(topic::kLaneAssignment, TopicKind::kLog)),
         tick_(node_.writer<dds::FarmTickPubSubType>(topic::kFarmTick, TopicKind::kStep)),
         status_(node_.reader<dds::WorkerStatusPubSubType>(topic::kWorkerStatus, TopicKind::kState)),
         report_(node_.reader<dds::WorkerReportPubSubType>(topic::kWorkerReport, TopicKind::kStep)),
@@ -178,6 +182,10 @@ class FarmScheduler {
         lose(w, "it answered no tick for " + std::to_string(o_.stall_timeout_ms / 1000) + " s");
         continue;
       }
+      if (w.tick_in_flight && ms_since(w.tick_sent) > kTickResend_ms) {
+        send_tick(w);
+        ++resent_ticks_;
+      }
       if (!w.usable && w.lanes > 0) {
         w.usable = assign_.matched_with(w.participant) > 0 && tick_.matched_with(w.participant) > 0 &&
                    report_.matched_with(w.participant) > 0;
@@ -222,17 +230,20 @@ class FarmScheduler {
     }
     for (auto& [name, w] : workers_) {
       if (!w.alive || !w.usable || w.tick_in_flight || w.jobs.empty()) continue;
-      dds::FarmTick t;
-      t.worker(name);
-      t.seq(++w.seq);
-      t.steps(o_.steps_per_exchange);
-      if (!tick_.write(t)) {
-        lose(w, "the farm cannot publish its tick");
-        continue;
-      }
+      ++w.seq;
       w.tick_in_flight = true;
       w.tick_time = Clock::now();
+      send_tick(w);
     }
+  }
+
+  void send_tick(WorkerTrack& w) {
+    dds::FarmTick t;
+    t.worker(w.name);
+    t.seq(w.seq);
+    t.steps(o_.steps_per_exchange);
+    w.tick_sent = Clock::now();
+    if (!tick_.write(t)) lose(w, "the farm cannot publish its tick");
   }
 
   void assign(size_t job, WorkerTrack& w) {
@@ -363,6 +374,7 @@ class FarmScheduler {
   std::vector<dds::WorkerStatus> statuses_;
   std::vector<dds::WorkerReport> reports_;
   std::vector<dds::ScenarioSummary> summaries_;
+  uint64_t resent_ticks_ = 0;
   size_t finals_ = 0, done_ = 0, failed_ = 0;
   uint64_t steps_total_ = 0, steps_final_ = 0;
   Clock::time_point start_;

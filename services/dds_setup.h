@@ -42,12 +42,15 @@ constexpr int32_t kMaxScenarios = 1024;         // keyed instances per topic
 constexpr int32_t kStepDepth = 8;               // lock-step topics: at most 1-2 samples per scenario in flight
 constexpr int32_t kStateDepth = 8;              // control / status / summary (transient local)
 constexpr int32_t kStepDoneBacklog = 1024;      // StepDone samples a slow logger may lag, per scenario
-// Step batches / assignments a slow logger may lag, per scenario. Deep enough that a
+// Step batches a slow logger may lag, per scenario. Deep enough that a
 // writer never waits for an acknowledgement, which comes only with the next
 // heartbeat (kHeartbeatPeriod_ms): with 4 the farm stalled 100 ms every few exchanges.
 constexpr int32_t kBatchBacklog = 8;
 // The batch writers ask for acknowledgements this often (only while samples are
-// unacknowledged), so that the backlog drains as fast as the logger reads.
+// unacknowledged), so that the backlog drains as fast as the logger reads. Only this
+// topic: a fast heartbeat towards a reader that died floods its shared-memory port
+// until the lease ends, and every send into that full port waits (measured: the
+// farm's assignments at 1 ms stalled the whole farm for a minute after a worker loss).
 constexpr uint32_t kBatchHeartbeatPeriod_ms = 1;
 // Shared-memory segment of each participant: a worker publishes a batch of up to
 // 100 steps (~50 kB) for each of its lanes per exchange; Fast DDS' 512 kB default
@@ -88,9 +91,9 @@ void destroy_participant(eprosima::fastdds::dds::DomainParticipant* participant)
 // The QoS of the three kinds of topic.
 enum class TopicKind {
   kStep,   // tick, measurement, command: reliable, volatile, keep last kStepDepth
-  kLog,    // step_done: reliable, volatile, keep all (a logger never misses a step)
+  kLog,    // step_done, lane_assignment: reliable, volatile, keep all (a logger never misses a step)
   kState,  // scenario_control, service_status, scenario_summary, worker_status: reliable, transient local
-  kBatch,  // lane_assignment, step_batch: reliable, volatile, keep all, kBatchBacklog per scenario
+  kBatch,  // step_batch: reliable, volatile, keep all, kBatchBacklog per scenario, fast heartbeat
 };
 eprosima::fastdds::dds::DataWriterQos writer_qos(TopicKind kind);
 eprosima::fastdds::dds::DataReaderQos reader_qos(TopicKind kind);

@@ -68,7 +68,7 @@ class LoggerService {
       : node_(o.domain_id, "logger", o.group),
         control_(node_.reader<dds::ScenarioControlPubSubType>(topic::kScenarioControl, TopicKind::kState)),
         done_(node_.reader<dds::StepDonePubSubType>(topic::kStepDone, TopicKind::kLog)),
-        assignments_(node_.reader<dds::LaneAssignmentPubSubType>(topic::kLaneAssignment, TopicKind::kBatch)),
+        assignments_(node_.reader<dds::LaneAssignmentPubSubType>(topic::kLaneAssignment, TopicKind::kLog)),
         batches_(node_.reader<dds::StepBatchPubSubType>(topic::kStepBatch, TopicKind::kBatch)),
         summary_(node_.writer<dds::ScenarioSummaryPubSubType>(topic::kScenarioSummary, TopicKind::kState)),
         status_writer_(node_.writer<dds::ServiceStatusPubSubType>(topic::kServiceStatus, TopicKind::kState)),

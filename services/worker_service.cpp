@@ -115,7 +115,7 @@ class WorkerService {
       : options_(o),
         node_(o.service.domain_id, "worker:" + o.name, o.service.group),
         status_(node_.writer<dds::WorkerStatusPubSubType>(topic::kWorkerStatus, TopicKind::kState)),
-        assignments_(node_.reader<dds::LaneAssignmentPubSubType>(topic::kLaneAssignment, TopicKind::kBatch)),
+        assignments_(node_.reader<dds::LaneAssignmentPubSubType>(topic::kLaneAssignment, TopicKind::kLog)),
         ticks_(node_.reader<dds::FarmTickPubSubType>(topic::kFarmTick, TopicKind::kStep)),
         report_(node_.writer<dds::WorkerReportPubSubType>(topic::kWorkerReport, TopicKind::kStep)),
         batch_(node_.writer<dds::StepBatchPubSubType>(topic::kStepBatch, TopicKind::kBatch)) {
@@ -198,7 +198,12 @@ class WorkerService {
     ticks_.drain(tick_in_);
     for (const auto& t : tick_in_) {
       if (t.worker().to_string() != options_.name) continue;
-      if (t.seq() <= last_seq_) continue;  // a repeated tick changes nothing
+      if (t.seq() == last_seq_ && !has_pending_tick_) {
+        // The farm missed the report: the same again (the steps are not run twice).
+        if (!report_.write(report_out_)) spdlog::error("cannot publish the report of tick {} again", t.seq());
+        continue;
+      }
+      if (t.seq() <= last_seq_) continue;
       last_seq_ = t.seq();
       pending_tick_ = t;
       has_pending_tick_ = true;
