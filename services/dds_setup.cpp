@@ -1,9 +1,14 @@
 #include "services/dds_setup.h"
 
+#include <arpa/inet.h>
+#include <ifaddrs.h>
+#include <netinet/in.h>
+
 #include <cstdlib>
 #include <memory>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
@@ -20,6 +25,104 @@ constexpr uint32_t kNsPerMs = 1000000;
 
 eprosima::fastrtps::Duration_t from_ms(int64_t ms) {
   return eprosima::fastrtps::Duration_t(static_cast<int32_t>(ms / 1000), static_cast<uint32_t>(ms % 1000) * kNsPerMs);
+}
+
+std::string env_or_empty(const char* variable) {
+  const char* value = std::getenv(variable);
+  return value == nullptr ? std::string() : std::string(value);
+}
+
+// True for a dotted IPv4 address; `out` then holds it in network order.
+bool parse_ipv4(const std::string& text, in_addr* out) { return ::inet_pton(AF_INET, text.c_str(), out) == 1; }
+
+bool is_loopback(const std::string& ip) {
+  in_addr a{};
+  return parse_ipv4(ip, &a) && (ntohl(a.s_addr) >> 24) == 127;
+}
+
+[[noreturn]] void bad_value(const char* variable, const std::string& value, const std::string& why) {
+  throw Error(ErrorCode::kConfig, std::string(variable) + " = '" + value + "': " + why);
+}
+
+// "IP[:PORT]" of server `id`.
+DiscoveryServerAddress parse_server(const std::string& whole, const std::string& entry, int id) {
+  constexpr const char* kAllowed =
+      "expected IP[:PORT][;IP[:PORT]...], IPv4 dotted addresses, PORT 1..65535 (default 11811); "
+      "the i-th entry is server id i (`fastdds discovery -i i`), an empty entry skips an id";
+  DiscoveryServerAddress server;
+  server.id = id;
+  const size_t colon = entry.find(':');
+  server.ip = entry.substr(0, colon);
+  in_addr a{};
+  if (!parse_ipv4(server.ip, &a)) bad_value(kDiscoveryServerEnv, whole, "'" + server.ip + "' is not an IPv4 address; " + kAllowed);
+  if (a.s_addr == htonl(INADDR_ANY)) bad_value(kDiscoveryServerEnv, whole, "0.0.0.0 is no server address; " + std::string(kAllowed));
+  if (colon != std::string::npos) {
+    const std::string port = entry.substr(colon + 1);
+    char* end = nullptr;
+    const long value = std::strtol(port.c_str(), &end, 10);
+    if (port.empty() || end == port.c_str() || *end != '\0' || value < 1 || value > 65535) {
+      bad_value(kDiscoveryServerEnv, whole, "'" + port + "' is not a port; " + kAllowed);
+    }
+    server.port = static_cast<uint16_t>(value);
+  }
+  return server;
+}
+
+// Throws unless `ip` is an address of an interface of this host (of this network
+// namespace): Fast DDS would otherwise create a participant that reaches nobody.
+void check_local_address(const std::string& ip) {
+  in_addr wanted{};
+  parse_ipv4(ip, &wanted);
+  ifaddrs* list = nullptr;
+  if (::getifaddrs(&list) != 0) return;  // cannot tell: let Fast DDS try
+  std::string known;
+  bool found = false;
+  for (ifaddrs* i = list; i != nullptr; i = i->ifa_next) {
+    if (i->ifa_addr == nullptr || i->ifa_addr->sa_family != AF_INET) continue;
+    const in_addr have = reinterpret_cast<const sockaddr_in*>(i->ifa_addr)->sin_addr;
+    if (have.s_addr == wanted.s_addr) found = true;
+    char text[INET_ADDRSTRLEN] = {};
+    ::inet_ntop(AF_INET, &have, text, sizeof text);
+    known += std::string(known.empty() ? "" : ", ") + text + " (" + i->ifa_name + ")";
+  }
+  ::freeifaddrs(list);
+  if (!found) bad_value(kInterfaceEnv, ip, "not an address of this host; its IPv4 addresses: " + known);
+}
+
+// Multi-host: UDPv4 on one interface only, no shared memory (dds_setup.h), and
+// either Discovery Server client or SIMPLE (multicast on that interface).
+void apply_network_settings(const NetworkSettings& net, edds::DomainParticipantQos& qos) {
+  qos.transport().user_transports.clear();
+  auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+  udp->interfaceWhiteList.emplace_back(net.interface_ip);
+  qos.transport().user_transports.push_back(udp);
+  auto& builtin = qos.wire_protocol().builtin;
+  builtin.initialPeersList.clear();
+  if (net.discovery_servers.empty()) return;  // SIMPLE: Fast DDS' multicast on the white-listed interface
+  builtin.discovery_config.discoveryProtocol = rtps::DiscoveryProtocol_t::CLIENT;
+  // A client talks to its servers by unicast only: a unicast metatraffic locator of
+  // our own (port 0: Fast DDS fills in the well-known port of the participant id)
+  // keeps Fast DDS from adding its default multicast one (239.255.0.1).
+  builtin.metatrafficMulticastLocatorList.clear();
+  builtin.metatrafficUnicastLocatorList.clear();
+  rtps::Locator_t own;
+  own.kind = LOCATOR_KIND_UDPv4;
+  rtps::IPLocator::setIPv4(own, net.interface_ip);
+  own.port = 0;
+  builtin.metatrafficUnicastLocatorList.push_back(own);
+  for (const DiscoveryServerAddress& s : net.discovery_servers) {
+    eprosima::fastdds::rtps::RemoteServerAttributes server;
+    // The well-known prefix of `fastdds discovery -i ID` (id in byte 2).
+    if (!eprosima::fastdds::rtps::get_server_client_default_guidPrefix(s.id, server.guidPrefix)) {
+      throw Error(ErrorCode::kConfig, std::string(kDiscoveryServerEnv) + ": no GUID prefix for server id " + std::to_string(s.id));
+    }
+    rtps::Locator_t locator;
+    locator.kind = LOCATOR_KIND_UDPv4;
+    rtps::IPLocator::setIPv4(locator, s.ip);
+    locator.port = s.port;
+    server.metatrafficUnicastLocatorList.push_back(locator);
+    builtin.discovery_config.m_DiscoveryServers.push_back(server);
+  }
 }
 
 edds::DomainParticipantQos loopback_participant_qos(const std::string& name) {
@@ -98,6 +201,54 @@ int resolve_domain_id(const std::string& flag) {
   return static_cast<int>(value);
 }
 
+NetworkSettings parse_network_settings(const std::string& discovery_server, const std::string& interface_ip) {
+  NetworkSettings net;
+  if (discovery_server.empty() && interface_ip.empty()) return net;
+  net.loopback_default = false;
+  net.shared_memory = false;
+  if (!discovery_server.empty()) {
+    size_t start = 0;
+    for (int id = 0;; ++id) {
+      const size_t end = discovery_server.find(';', start);
+      const std::string entry = discovery_server.substr(start, end == std::string::npos ? end : end - start);
+      if (id > kMaxDiscoveryServerId && !entry.empty()) {
+        bad_value(kDiscoveryServerEnv, discovery_server, "more than " + std::to_string(kMaxDiscoveryServerId + 1) +
+                                                             " entries: a server id is 0.." + std::to_string(kMaxDiscoveryServerId));
+      }
+      if (!entry.empty()) net.discovery_servers.push_back(parse_server(discovery_server, entry, id));
+      if (end == std::string::npos) break;
+      start = end + 1;
+    }
+    if (net.discovery_servers.empty()) bad_value(kDiscoveryServerEnv, discovery_server, "names no server; expected IP[:PORT][;IP[:PORT]...]");
+  }
+  if (!interface_ip.empty()) {
+    in_addr a{};
+    if (!parse_ipv4(interface_ip, &a) || a.s_addr == htonl(INADDR_ANY)) {
+      bad_value(kInterfaceEnv, interface_ip, "expected one IPv4 address of this host (dotted, not 0.0.0.0), the one the "
+                                             "other hosts reach it at");
+    }
+    net.interface_ip = interface_ip;
+  } else {
+    // Only servers on this host: loopback is the one interface that reaches them.
+    for (const DiscoveryServerAddress& s : net.discovery_servers) {
+      if (!is_loopback(s.ip)) {
+        bad_value(kDiscoveryServerEnv, discovery_server,
+                  "server " + s.ip + " is on another host: set " + std::string(kInterfaceEnv) +
+                      " to this host's IPv4 address on the network that reaches it (docs/multi-host.md)");
+      }
+    }
+    net.interface_ip = "127.0.0.1";
+  }
+  return net;
+}
+
+NetworkSettings network_settings_from_env() {
+  const std::string interface_ip = env_or_empty(kInterfaceEnv);
+  NetworkSettings net = parse_network_settings(env_or_empty(kDiscoveryServerEnv), interface_ip);
+  if (!interface_ip.empty()) check_local_address(interface_ip);
+  return net;
+}
+
 std::string participant_name(const std::string& role, const std::string& group) {
   return "phevsim-" + role + "@" + group;
 }
@@ -106,7 +257,13 @@ edds::DomainParticipant* create_participant(int domain_id, const std::string& na
                                             edds::DomainParticipantListener* listener) {
   auto* factory = edds::DomainParticipantFactory::get_instance();
   edds::DomainParticipantQos qos = loopback_participant_qos(name);
+  const NetworkSettings net = network_settings_from_env();
+  if (!net.loopback_default) apply_network_settings(net, qos);
   if (const char* xml = std::getenv("PHEVSIM_DDS_XML"); xml != nullptr && *xml != '\0') {
+    if (!net.loopback_default) {
+      throw Error(ErrorCode::kConfig, std::string("PHEVSIM_DDS_XML and ") + kDiscoveryServerEnv + " / " + kInterfaceEnv +
+                                          " exclude each other: the XML profile names its own transports and discovery");
+    }
     const char* profile = std::getenv("PHEVSIM_DDS_PROFILE");
     const std::string profile_name = profile != nullptr && *profile != '\0' ? profile : kDefaultXmlProfile;
     if (factory->load_XML_profiles_file(xml) != ReturnCode_t::RETCODE_OK) {

@@ -7,10 +7,39 @@
 // only (interface white list), discovery on loopback (initial peers 127.0.0.1): no
 // traffic ever leaves the host. A deployment may replace the participant QoS with a
 // Fast DDS XML profile ($PHEVSIM_DDS_XML, profile $PHEVSIM_DDS_PROFILE; deploy/).
+//
+// Several hosts (or network namespaces), docs/multi-host.md — two environment
+// variables, read when a participant is created:
+//
+//   PHEVSIM_DISCOVERY_SERVER=IP[:PORT][;IP[:PORT]...]
+//       The participant is a Discovery Server CLIENT of these servers (`fastdds
+//       discovery -i ID -l IP -p PORT`, deploy/multi-host/discovery_server.sh). The
+//       position in the list is the server id (0, 1, ...), from which its GUID prefix
+//       follows (44.53.<id>.5f.45.50.52.4f.53.49.4d.41, what `fastdds discovery -i ID`
+//       uses); an empty entry skips an id (";10.0.0.7:11811" names server 1 only),
+//       as in Fast DDS' own ROS_DISCOVERY_SERVER. IPv4 dotted addresses only (no host
+//       names: a name that resolves differently on each host is a trap); PORT
+//       defaults to 11811. No multicast, no initial peers: every participant is
+//       found through the servers.
+//   PHEVSIM_DDS_INTERFACE=IP
+//       UDPv4 is bound (white-listed) to this IPv4 address of this host instead of
+//       127.0.0.1: the address the other hosts reach this one at. Without a
+//       discovery server, discovery is Fast DDS' SIMPLE multicast on that network.
+//       Required with a discovery server on another host; with servers on loopback
+//       only it defaults to 127.0.0.1.
+//
+// As soon as either variable is set, shared memory is OFF: processes in different
+// network namespaces of one host share /dev/shm, where SHM would silently bypass the
+// network being deployed (and tested), and across hosts it is useless. Without
+// either variable nothing changes (the loopback default above). Malformed values,
+// an interface that is not an address of this host, or either variable together
+// with $PHEVSIM_DDS_XML (a profile names its own transports and discovery) throw
+// Error(kConfig) naming the variable and what is allowed.
 #pragma once
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
@@ -52,12 +81,41 @@ constexpr int kMaxDomainId = 232;
 // Error(kConfig) when not an integer in 0..kMaxDomainId.
 int resolve_domain_id(const std::string& flag);
 
+// Environment variables of the multi-host set-up (above).
+constexpr const char* kDiscoveryServerEnv = "PHEVSIM_DISCOVERY_SERVER";
+constexpr const char* kInterfaceEnv = "PHEVSIM_DDS_INTERFACE";
+constexpr uint16_t kDefaultDiscoveryServerPort = 11811;  // Fast DDS' own default
+constexpr int kMaxDiscoveryServerId = 255;               // the id is one byte of the GUID prefix
+
+// One Discovery Server a participant is a client of.
+struct DiscoveryServerAddress {
+  int id = 0;      // `fastdds discovery -i ID`
+  std::string ip;  // IPv4, dotted
+  uint16_t port = kDefaultDiscoveryServerPort;
+};
+
+// The network of a participant, from the two variables above.
+struct NetworkSettings {
+  bool loopback_default = true;   // neither variable set: the loopback default
+  std::string interface_ip;       // UDPv4 white list (when not the loopback default)
+  std::vector<DiscoveryServerAddress> discovery_servers;  // empty: SIMPLE discovery
+  bool shared_memory = true;      // false as soon as a variable is set
+};
+
+// Parses the two values (empty = unset). Pure: checks syntax only. Throws
+// Error(kConfig) naming the variable, the value and what is allowed.
+NetworkSettings parse_network_settings(const std::string& discovery_server, const std::string& interface_ip);
+// parse_network_settings of $PHEVSIM_DISCOVERY_SERVER and $PHEVSIM_DDS_INTERFACE, and
+// the interface checked to be an address of this host (Error(kConfig) if not).
+NetworkSettings network_settings_from_env();
+
 // Participant names carry the role and the group so that the orchestrator can name a
 // service it lost: "phevsim-plant@run-1234".
 std::string participant_name(const std::string& role, const std::string& group);
 
-// A participant with the loopback default (or the XML profile when configured),
-// listener and mask as given. Throws Error(kRuntime) if Fast DDS refuses.
+// A participant with the loopback default, the multi-host set-up of the variables
+// above, or the XML profile when configured ($PHEVSIM_DDS_XML); listener as given.
+// Throws Error(kConfig) for a bad variable, Error(kRuntime) if Fast DDS refuses.
 eprosima::fastdds::dds::DomainParticipant* create_participant(
     int domain_id, const std::string& name, eprosima::fastdds::dds::DomainParticipantListener* listener = nullptr);
 // Deletes everything the participant contains, then the participant.
