@@ -10,9 +10,13 @@ namespace phevsim {
 // `args` are the words after `phevsim cycle`:
 //   list                      library names, one per line, with duration and distance
 //   stats [--csv] CYCLE...    Table 2 statistics (aligned table, or CSV with --csv)
+//   synth --total-time-s ... --out FILE.csv
+//                             a synthetic cycle meeting target statistics (cycle_synth.h),
+//                             written atomically; prints targets beside achieved values
 //   --help | -h               complete usage
-// Prints to std::cout and returns 0. Throws phevsim::Error (kInput, exit status 2) on a
-// bad command line, an unknown cycle name or a rejected cycle file; the caller prints
+// Prints to std::cout and returns 0. Throws phevsim::Error (kInput / kConfig, exit status 2)
+// on a bad command line, an unknown cycle name, a rejected cycle file or synth targets that
+// are invalid or cannot be met (kIo, 3, when the output cannot be written); the caller prints
 // the message and exits with Error::exit_status().
 int run_cycle_command(const std::vector<std::string>& args);
 

@@ -97,7 +97,8 @@ constexpr double kAverageSpeedTolerance_kmh = 0.006;
 TEST(CycleLibrary, NamesAreTheShippedFilesSorted) {
   const auto names = library_cycle_names();
   const std::vector<std::string> expected = {"artemis_motorway_150", "artemis_rural", "artemis_urban", "nedc",
-                                             "tsdc_trip42648_grade", "udds", "wltc_class3b"};
+                                             "tehran_1", "tehran_2", "tehran_3", "tehran_4", "tehran_5",
+                                             "tehran_6", "tsdc_trip42648_grade", "udds", "wltc_class3b"};
   EXPECT_EQ(names, expected);
 }
 
