@@ -4,9 +4,8 @@
 #include <deque>
 #include <map>
 #include <mutex>
+#include <cstdio>
 #include <set>
-
-#include <spdlog/spdlog.h>
 
 #include "orchestrator/dds_children.h"
 #include "phevsim_ddsPubSubTypes.h"
@@ -182,10 +181,7 @@ class FarmScheduler {
         lose(w, "it answered no tick for " + std::to_string(o_.stall_timeout_ms / 1000) + " s");
         continue;
       }
-      if (w.tick_in_flight && ms_since(w.tick_sent) > kTickResend_ms) {
-        send_tick(w);
-        ++resent_ticks_;
-      }
+      if (w.tick_in_flight && ms_since(w.tick_sent) > kTickResend_ms) send_tick(w);
       if (!w.usable && w.lanes > 0) {
         w.usable = assign_.matched_with(w.participant) > 0 && tick_.matched_with(w.participant) > 0 &&
                    report_.matched_with(w.participant) > 0;
@@ -198,7 +194,8 @@ class FarmScheduler {
     if (!w.alive) return;
     w.alive = false;
     w.usable = false;
-    spdlog::warn("worker {} lost: {}; its scenarios run again elsewhere", w.name, why);
+    std::fprintf(stderr, "\nphevsim farm: worker %s lost: %s; its scenarios run again elsewhere\n", w.name.c_str(),
+                 why.c_str());
     for (auto it = w.jobs.rbegin(); it != w.jobs.rend(); ++it) {
       JobTrack& t = track_[*it];
       if (t.state == JobState::kFinal) continue;
@@ -216,7 +213,12 @@ class FarmScheduler {
   void schedule() {
     // Round robin over the usable workers with free lanes, one scenario at a time, so
     // that a farm spreads evenly over workers that appear together.
-    if (usable_workers() < o_.min_workers && ms_since(start_) < o_.worker_wait_ms) return;
+    // At the start, wait (a while) for the workers expected, so that the first
+    // scenarios are spread over all of them; later a lost worker changes nothing here.
+    if (!started_) {
+      if (usable_workers() < o_.min_workers && ms_since(start_) < o_.worker_wait_ms) return;
+      started_ = true;
+    }
     bool assigned = true;
     while (!pending_.empty() && assigned) {
       assigned = false;
@@ -374,7 +376,7 @@ class FarmScheduler {
   std::vector<dds::WorkerStatus> statuses_;
   std::vector<dds::WorkerReport> reports_;
   std::vector<dds::ScenarioSummary> summaries_;
-  uint64_t resent_ticks_ = 0;
+  bool started_ = false;
   size_t finals_ = 0, done_ = 0, failed_ = 0;
   uint64_t steps_total_ = 0, steps_final_ = 0;
   Clock::time_point start_;

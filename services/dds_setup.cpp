@@ -133,7 +133,6 @@ edds::DomainParticipantQos loopback_participant_qos(const std::string& name) {
   qos.transport().use_builtin_transports = false;
   auto shm = std::make_shared<eprosima::fastdds::rtps::SharedMemTransportDescriptor>();
   shm->segment_size(kSharedMemorySegment_bytes);
-  shm->port_queue_capacity(kSharedMemoryPortQueue);
   auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList.emplace_back("127.0.0.1");
   udp->maxInitialPeersRange = kMaxLocalParticipants;

@@ -71,25 +71,17 @@ constexpr int32_t kMaxScenarios = 1024;         // keyed instances per topic
 constexpr int32_t kStepDepth = 8;               // lock-step topics: at most 1-2 samples per scenario in flight
 constexpr int32_t kStateDepth = 8;              // control / status / summary (transient local)
 constexpr int32_t kStepDoneBacklog = 1024;      // StepDone samples a slow logger may lag, per scenario
-// Step batches a slow logger may lag, per scenario. Deep enough that a
-// writer never waits for an acknowledgement, which comes only with the next
-// heartbeat (kHeartbeatPeriod_ms): with 4 the farm stalled 100 ms every few exchanges.
+// Step batches a slow logger may lag, per scenario: a worker's write waits when
+// this many are unacknowledged (back-pressure from the logger).
 constexpr int32_t kBatchBacklog = 8;
 // The batch writers ask for acknowledgements this often (only while samples are
-// unacknowledged), so that the backlog drains as fast as the logger reads. Only this
-// topic: a fast heartbeat towards a reader that died floods its shared-memory port
-// until the lease ends, and every send into that full port waits (measured: the
-// farm's assignments at 1 ms stalled the whole farm for a minute after a worker loss).
+// unacknowledged): with the 100 ms of the other topics a full backlog waited up to
+// 100 ms for its acknowledgement, and a farm of small batches crawled (measured).
 constexpr uint32_t kBatchHeartbeatPeriod_ms = 1;
 // Shared-memory segment of each participant: a worker publishes a batch of up to
 // 100 steps (~50 kB) for each of its lanes per exchange; Fast DDS' 512 kB default
 // would hold only ten of them.
 constexpr uint32_t kSharedMemorySegment_bytes = 64u * 1024u * 1024u;
-// Samples a shared-memory port (one per reading participant) queues. All workers'
-// batches in flight go to the logger's port: workers x lanes x kBatchBacklog. A full
-// port drops samples, and the repairs stalled the farm (measured with 512, Fast
-// DDS' default, and 2 x 32 lanes x 16).
-constexpr uint32_t kSharedMemoryPortQueue = 8192;
 constexpr int32_t kBlockingTimeLimit_s = 5;     // a writer blocked this long on a full history fails
 constexpr uint32_t kHeartbeatPeriod_ms = 100;   // bounds the stall after a lost sample
 // Participant liveliness: a process that dies without saying goodbye is dropped by

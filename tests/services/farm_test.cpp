@@ -127,7 +127,8 @@ TEST(Farm, EveryScenarioEqualsItsRunAloneAndTheTableHasEachOnce) {
 
 // A farm slow enough to be caught in the middle: one lane per worker, tiny batches.
 std::string slow_farm(const TempDir& dir, const std::string& name) {
-  return dir.write(name + ".pbtxt", "name: \"" + name + "\"\n" + base_block("library: \"udds\"") +
+  return dir.write(name + ".pbtxt", "name: \"" + name + "\"\n" +
+                                        base_block("constant_speed { speed_kmh: 50 duration_s: 500 }") +
                                         "sweep { field: \"initial_soc_pct\" range { from: 40 to: 75 step: 5 } }\n"
                                         "steps_per_exchange: 2\n");
 }
