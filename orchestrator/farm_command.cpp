@@ -50,6 +50,8 @@ const char* farm_usage() {
          "  --fresh         start again even if the output folder holds a farm table\n"
          "  --workers N     local workers to start (default 2; 0: only workers on DDS)\n"
          "  --lanes N       scenarios per local worker at once (default: shared out, <= 256)\n"
+         "  --wait-workers N  before the first scenario, wait (up to 60 s) for N workers\n"
+         "                  (default: the local ones, else 1)\n"
          "  --no-files      only the farm table (no traces, no summaries)\n"
          "  --domain N      DDS domain id (default: $PHEVSIM_DDS_DOMAIN, else 0)\n"
          "  --group NAME    DDS partition (default: one of this farm alone; with --workers 0\n"
@@ -250,7 +252,9 @@ FarmOutcome run_farm_request(const FarmRequest& request) {
     o.group = !request.group.empty() ? request.group : local ? "farm-" + std::to_string(::getpid()) : "";
     o.write_files = request.write_files;
     o.steps_per_exchange = farm.spec.steps_per_exchange();
-    o.min_workers = local ? static_cast<size_t>(request.workers) : 1;
+    o.min_workers = request.wait_workers > 0 ? static_cast<size_t>(request.wait_workers)
+                    : local                  ? static_cast<size_t>(request.workers)
+                                             : 1;
     const uint32_t lanes =
         request.lanes > 0 ? static_cast<uint32_t>(request.lanes)
                           : std::min<uint32_t>(kMaxLanes, static_cast<uint32_t>((jobs.size() + request.workers - 1) /
@@ -285,7 +289,7 @@ FarmOutcome run_farm_request(const FarmRequest& request) {
       };
     }
     try {
-      run_farm(jobs, o);
+      outcome.stepping_s = run_farm(jobs, o);
     } catch (...) {
       if (bar) std::fprintf(stderr, "\n");
       processes.stop();
@@ -337,6 +341,8 @@ int farm_command(const std::vector<std::string>& args) {
       request.group = value();
     } else if (a == "--workers") {
       request.workers = count(0, 64);
+    } else if (a == "--wait-workers") {
+      request.wait_workers = count(1, 1024);
     } else if (a == "--lanes") {
       request.lanes = count(1, kMaxLanes);
     } else if (!a.empty() && a[0] == '-') {
@@ -352,10 +358,11 @@ int farm_command(const std::vector<std::string>& args) {
   const FarmOutcome outcome = run_farm_request(request);
   if (request.dry_run) return 0;
   if (!request.quiet) {
-    const double rate = outcome.wall_s > 0 ? static_cast<double>(outcome.steps) / outcome.wall_s : 0;
-    std::printf("farm: %zu done, %zu failed, %zu kept from before; %llu scenario-steps in %.2f s (%.0f scenario-steps/s)\n",
+    const double rate = outcome.stepping_s > 0 ? static_cast<double>(outcome.steps) / outcome.stepping_s : 0;
+    std::printf("farm: %zu done, %zu failed, %zu kept from before; %llu scenario-steps in %.2f s of stepping "
+                "(%.0f scenario-steps/s), %.2f s in all\n",
                 outcome.done, outcome.failed, outcome.skipped, static_cast<unsigned long long>(outcome.steps),
-                outcome.wall_s, rate);
+                outcome.stepping_s, rate, outcome.wall_s);
     std::printf("table: %s\n", outcome.table_path.c_str());
   }
   return outcome.failed > 0 ? 3 : 0;

@@ -42,6 +42,7 @@ struct FarmRequest {
   bool fresh = false;      // overwrite an earlier table
   int workers = 2;         // local workers to start (0: only workers found on DDS)
   int lanes = 0;           // lanes per local worker (0: the scenarios shared out, at most 256)
+  int wait_workers = 0;    // workers to wait for before the first assignment (0: the local ones, else 1)
   bool quiet = false;
   bool write_files = true;
   std::string domain;      // --domain (else $PHEVSIM_DDS_DOMAIN, else 0)
@@ -52,7 +53,8 @@ struct FarmRequest {
 struct FarmOutcome {
   size_t done = 0, failed = 0, skipped = 0;
   uint64_t steps = 0;
-  double wall_s = 0;
+  double wall_s = 0;      // the whole command, start-up of the processes included
+  double stepping_s = 0;  // first assignment to last result
   std::string table_path;
 };
 

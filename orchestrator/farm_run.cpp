@@ -123,7 +123,10 @@ class FarmScheduler {
       }
     }
     if (o_.progress) o_.progress(progress());
+    stepping_s_ = started_ ? seconds_since(first_assignment_) : 0;
   }
+
+  double stepping_s() const { return stepping_s_; }
 
  private:
   void wait_for_logger() {
@@ -218,6 +221,7 @@ class FarmScheduler {
     if (!started_) {
       if (usable_workers() < o_.min_workers && ms_since(start_) < o_.worker_wait_ms) return;
       started_ = true;
+      first_assignment_ = Clock::now();
     }
     bool assigned = true;
     while (!pending_.empty() && assigned) {
@@ -377,6 +381,8 @@ class FarmScheduler {
   std::vector<dds::WorkerReport> reports_;
   std::vector<dds::ScenarioSummary> summaries_;
   bool started_ = false;
+  Clock::time_point first_assignment_;
+  double stepping_s_ = 0;
   size_t finals_ = 0, done_ = 0, failed_ = 0;
   uint64_t steps_total_ = 0, steps_final_ = 0;
   Clock::time_point start_;
@@ -384,9 +390,10 @@ class FarmScheduler {
 
 }  // namespace
 
-void run_farm(const std::vector<FarmJob>& jobs, const FarmRunOptions& options) {
+double run_farm(const std::vector<FarmJob>& jobs, const FarmRunOptions& options) {
   FarmScheduler scheduler(jobs, options);
   scheduler.run();
+  return scheduler.stepping_s();
 }
 
 }  // namespace phevsim

@@ -59,9 +59,10 @@ struct FarmRunOptions {
 };
 constexpr int kProgressPeriod_ms = 250;
 
-// Runs every job; returns when each has a result. Throws Error(kRuntime) when the
+// Runs every job; returns when each has a result, with the seconds from the first
+// assignment to the last result (the farm's stepping time, start-up excluded). Throws Error(kRuntime) when the
 // logger is lost or no worker appears, or on SIGINT / SIGTERM (results already
 // given to on_result stay valid).
-void run_farm(const std::vector<FarmJob>& jobs, const FarmRunOptions& options);
+double run_farm(const std::vector<FarmJob>& jobs, const FarmRunOptions& options);
 
 }  // namespace phevsim

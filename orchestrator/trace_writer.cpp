@@ -1,5 +1,6 @@
 #include "orchestrator/trace_writer.h"
 
+#include <charconv>
 #include <cinttypes>
 #include <cstdio>
 #include "plant/units.h"
@@ -24,24 +25,55 @@ TraceWriter::TraceWriter(uint64_t step_ns, uint64_t every_n_steps, uint64_t expe
   text_ += header();
 }
 
+namespace {
+// Appends `v` as printf's "%.<precision>g" would (std::to_chars with a precision is
+// specified as printf in the C locale), without printf's parsing: the trace of a farm
+// is millions of rows.
+void append_g(std::string& out, double v, int precision) {
+  char buffer[40];
+  const auto r = std::to_chars(buffer, buffer + sizeof buffer, v, std::chars_format::general, precision);
+  out.append(buffer, static_cast<size_t>(r.ptr - buffer));
+  out += ',';
+}
+void append_u(std::string& out, uint64_t v) {
+  char buffer[24];
+  const auto r = std::to_chars(buffer, buffer + sizeof buffer, v);
+  out.append(buffer, static_cast<size_t>(r.ptr - buffer));
+}
+}  // namespace
+
 void TraceWriter::on_step(const Measurement& m, const Command&, const StepRecord& r) {
   cumulative_fuel_g_ += r.fuel_g;
   const uint64_t k1 = m.step + 1;
   if (k1 % every_ != 0) return;
   const double dt_s = static_cast<double>(step_ns_) * 1e-9;
   const uint64_t t_ns = k1 * step_ns_;
-  char row[640];
-  const int n = std::snprintf(
-      row, sizeof row,
-      "%" PRIu64 ".%09" PRIu64 ",%" PRIu64 ",%.6g,%.6g,%.9g,%.4g,%s,%d,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,%.6g,"
-      "%.6g,%.6g,%.9g,%.6g,%.6g,%.6g,%.9g,%.6g,%.6g,%.6g,%.6g\n",
-      t_ns / kNsPerS, t_ns % kNsPerS, k1, r.target_speed_mps * units::kKmhPerMps, r.speed_mps * units::kKmhPerMps, r.distance_m,
-      r.grade_frac * 100.0, mode_name(r.mode), r.engine_on ? 1 : 0, r.wheel_force_demand_N, r.wheel_force_N,
-      r.friction_brake_N, r.engine_speed_radps * units::kRpmPerRadps, r.engine_torque_Nm, r.front_motor_torque_Nm,
-      r.rear_motor_torque_Nm, r.generator_torque_Nm, r.battery.terminal_power_W * 1e-3, r.battery.current_A,
-      r.battery.terminal_voltage_V, r.soc_pct, r.battery_temperature_C, r.battery.heat_total_W, r.fuel_g / dt_s,
-      cumulative_fuel_g_, r.co2_g / dt_s, r.hc_g / dt_s * 1e3, r.co_g / dt_s * 1e3, r.nox_g / dt_s * 1e3);
-  text_.append(row, static_cast<size_t>(n));
+  // time_s as seconds '.' nine digits of nanoseconds (exact, never rounded).
+  append_u(text_, t_ns / kNsPerS);
+  char fraction[11];
+  std::snprintf(fraction, sizeof fraction, ".%09" PRIu64, t_ns % kNsPerS);
+  text_ += fraction;
+  text_ += ',';
+  append_u(text_, k1);
+  text_ += ',';
+  append_g(text_, r.target_speed_mps * units::kKmhPerMps, 6);
+  append_g(text_, r.speed_mps * units::kKmhPerMps, 6);
+  append_g(text_, r.distance_m, 9);
+  append_g(text_, r.grade_frac * 100.0, 4);
+  text_ += mode_name(r.mode);
+  text_ += r.engine_on ? ",1," : ",0,";
+  for (double v : {r.wheel_force_demand_N, r.wheel_force_N, r.friction_brake_N, r.engine_speed_radps * units::kRpmPerRadps,
+                   r.engine_torque_Nm, r.front_motor_torque_Nm, r.rear_motor_torque_Nm, r.generator_torque_Nm,
+                   r.battery.terminal_power_W * 1e-3, r.battery.current_A, r.battery.terminal_voltage_V}) {
+    append_g(text_, v, 6);
+  }
+  append_g(text_, r.soc_pct, 9);
+  append_g(text_, r.battery_temperature_C, 6);
+  append_g(text_, r.battery.heat_total_W, 6);
+  append_g(text_, r.fuel_g / dt_s, 6);
+  append_g(text_, cumulative_fuel_g_, 9);
+  for (double v : {r.co2_g / dt_s, r.hc_g / dt_s * 1e3, r.co_g / dt_s * 1e3, r.nox_g / dt_s * 1e3}) append_g(text_, v, 6);
+  text_.back() = '\n';
 }
 
 }  // namespace phevsim

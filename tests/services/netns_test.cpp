@@ -306,5 +306,52 @@ TEST_F(AcrossNamespaces, ServicesInThreeNamespacesEqualTheInProcessRun) {
   }
 }
 
+// A farm across the namespaces: workers in b and c, the farm (with its logger) and
+// the Discovery Server in a, multicast blocked. Every scenario ends done, both
+// workers serve, and each result equals the scenario run alone in process.
+TEST_F(AcrossNamespaces, AFarmRunsOnWorkersInTwoOtherNamespaces) {
+  TempDir dir;
+  const std::string farm = dir.write(
+      "farm.pbtxt", "name: \"lan\"\nbase { name: \"b\" vehicle_file: \"" +
+                        source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
+                        "\" cycle { constant_speed { speed_kmh: 70 duration_s: 120 } } initial_soc_pct: 40 "
+                        "controller { name: \"cdcs\" } }\n"
+                        "sweep { field: \"controller.name\" values: [\"cdcs\", \"ecms\"] }\n"
+                        "sweep { field: \"initial_soc_pct\" values: [\"30\", \"60\"] }\n");
+  const std::string out = dir.file("out");
+  const std::string group = "netns-farm-" + std::to_string(::getpid());
+  start_discovery_server();
+  std::vector<Process*> workers;
+  for (const char* node : {"b", "c"}) {
+    workers.push_back(&start(node, {PHEVSIM_BINARY, "worker", "--group", group, "--lanes", "2", "--name",
+                                    std::string("worker-") + node},
+                             env_of(node)));
+  }
+  Process& run = start("a", {PHEVSIM_BINARY, "farm", farm, "--workers", "0", "--wait-workers", "2", "--group", group,
+                             "--quiet", "--out", out},
+                       env_of("a"));
+  ASSERT_TRUE(run.wait(kRunTimeout)) << "the farm across namespaces did not finish: " << run.err();
+  ASSERT_EQ(run.exit_status(), 0) << run.err();
+  const std::string table = read_text(out + "/lan.csv");
+  EXPECT_NE(table.find(",worker-b,"), std::string::npos) << table;
+  EXPECT_NE(table.find(",worker-c,"), std::string::npos) << table;
+  size_t done_once = 0;
+  for (size_t at = table.find(",done,1,"); at != std::string::npos; at = table.find(",done,1,", at + 1)) ++done_once;
+  EXPECT_EQ(done_once, 4u) << table;
+  size_t checked = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(out)) {
+    if (!entry.is_directory()) continue;
+    const std::string d = entry.path().string();
+    Process alone({PHEVSIM_BINARY, "run", d + "/scenario.pbtxt", "--in-process", "--quiet", "--out", d + ".alone"});
+    ASSERT_TRUE(alone.wait(kRunTimeout)) << alone.err();
+    for (const char* f : {"trace.csv", "summary.json"}) {
+      EXPECT_TRUE(read_text(d + "/" + f) == read_text(d + ".alone/" + f)) << d << ": " << f << " differs";
+    }
+    ++checked;
+  }
+  EXPECT_EQ(checked, 4u);
+  for (Process* w : workers) EXPECT_FALSE(maps_fastdds_shm(w->pid())) << "a worker uses shared memory";
+}
+
 }  // namespace
 }  // namespace phevsim
