@@ -235,9 +235,8 @@ int run(const Options& o) {
     }
   }
   uint64_t commands_compared = 0, modes_agree = 0;
-  uint64_t first_command_k = UINT64_MAX, last_command_k = 0;
+  uint64_t last_command_k = 0;
   for (const auto& c : commands.samples) {
-    first_command_k = std::min<uint64_t>(first_command_k, c.k());
     last_command_k = std::max<uint64_t>(last_command_k, c.k());
     if (c.scenario_id().to_string() != id) fail("a command of another scenario " + c.scenario_id().to_string());
     const auto row = trace.find(c.k() + 1);
@@ -252,15 +251,17 @@ int run(const Options& o) {
   std::fprintf(stderr, "foreign: %llu measurements compared, %llu commands compared, command mode = trace mode in %.4f\n",
                static_cast<unsigned long long>(compared), static_cast<unsigned long long>(commands_compared), agreement);
   if (received < kMinReceivedFraction * steps) fail("only " + std::to_string(received) + " measurements received");
-  // A late joiner of a volatile topic misses what was published before it matched (the
-  // run does not wait for foreign readers): what it receives must be every command from
-  // its first one to the run's last step, without a gap.
+  // A foreign reader never slows the run: it misses what was published before it
+  // matched (volatile topics), and when it falls behind, samples the writer's
+  // KEEP_LAST history (kStepDepth per scenario) replaced (seen on a loaded machine:
+  // 403 of 13690 commands). What it must get: every sample it received equal to the
+  // trace (above), most of them, and the run's last step (reliable KEEP_LAST
+  // always delivers the latest sample).
   if (commands_compared == 0) fail("no command received");
-  if (commands_compared > 0 &&
-      (commands_compared != last_command_k - first_command_k + 1 || last_command_k + 1 != steps)) {
-    fail("commands of steps " + std::to_string(first_command_k) + ".." + std::to_string(last_command_k) + ": " +
-         std::to_string(commands_compared) + " received, a gap or a missing end (the run has " +
-         std::to_string(steps) + " steps)");
+  if (commands_compared < kMinReceivedFraction * steps) fail("only " + std::to_string(commands_compared) + " commands received");
+  if (commands_compared > 0 && last_command_k + 1 != steps) {
+    fail("the last command received is of step " + std::to_string(last_command_k) + "; the run has " +
+         std::to_string(steps) + " steps");
   }
   if (agreement < o.min_mode_agreement) fail("command mode = trace mode in only " + std::to_string(agreement));
   std::cerr << (failures == 0 ? "foreign: OK\n" : "foreign: FAILED\n");

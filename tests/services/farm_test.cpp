@@ -197,7 +197,7 @@ TEST(Farm, AKilledFarmFinishesWithResume) {
     EXPECT_EQ(again.exit_status(), 2);
     EXPECT_THAT(again.err(), HasSubstr("--resume"));
   }
-  Process p({PHEVSIM_BINARY, "farm", farm, "--out", out, "--resume", "--workers", "2", "--lanes", "2"}, dds_env());
+  Process p({PHEVSIM_BINARY, "farm", farm, "--out", out, "--resume", "--workers", "2", "--lanes", "1"}, dds_env());
   ASSERT_TRUE(p.wait(kFarmTimeout)) << p.err();
   ASSERT_EQ(p.exit_status(), 0) << p.err();
   const auto rows = read_table(out + "/resume.csv");
