@@ -32,13 +32,7 @@ using std::chrono::milliseconds;
 constexpr milliseconds kRunTimeout{120000};
 constexpr milliseconds kStopWithin{2000};  // the bound for stopping after a lost service
 
-// Like `fastdds shm clean` before the test: files of processes that died earlier
-// (a test process' own participant leaves its ports until it exits).
-class ShmClean : public ::testing::Environment {
- public:
-  void SetUp() override { services::remove_zombie_shm_files(); }
-};
-const auto* const kShmClean = ::testing::AddGlobalTestEnvironment(new ShmClean);
+const auto* const kShmClean = ::testing::AddGlobalTestEnvironment(new phevsim::testing::ShmClean);
 
 std::string vehicle_file() { return source_path("plant/data/vehicles/outlander_phev_2019.pbtxt"); }
 
@@ -50,7 +44,7 @@ std::string write_scenario(const TempDir& dir, const std::string& name, const st
                                         "\ncontroller { name: \"" + controller + "\" }\n");
 }
 
-std::map<std::string, std::string> dds_env() { return {{"PHEVSIM_DDS_DOMAIN", std::to_string(test_domain())}}; }
+using phevsim::testing::dds_env;
 
 struct RunResult {
   int status = -1;

@@ -31,13 +31,9 @@ using std::chrono::milliseconds;
 constexpr milliseconds kFarmTimeout{240000};
 constexpr milliseconds kPoll{20};
 
-class ShmClean : public ::testing::Environment {
- public:
-  void SetUp() override { services::remove_zombie_shm_files(); }
-};
-const auto* const kShmClean = ::testing::AddGlobalTestEnvironment(new ShmClean);
+const auto* const kShmClean = ::testing::AddGlobalTestEnvironment(new phevsim::testing::ShmClean);
 
-std::map<std::string, std::string> dds_env() { return {{"PHEVSIM_DDS_DOMAIN", std::to_string(test_domain())}}; }
+using phevsim::testing::dds_env;
 
 std::string base_block(const std::string& cycle_block, const std::string& controller = "cdcs") {
   return "base { name: \"b\" vehicle_file: \"" + source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +

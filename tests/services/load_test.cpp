@@ -40,11 +40,7 @@ constexpr int kScenarios = 16;
 constexpr int kMonitors = 8;
 constexpr milliseconds kMonitorStopTimeout{5000};
 
-class ShmClean : public ::testing::Environment {
- public:
-  void SetUp() override { services::remove_zombie_shm_files(); }
-};
-const auto* const kShmClean = ::testing::AddGlobalTestEnvironment(new ShmClean);
+const auto* const kShmClean = ::testing::AddGlobalTestEnvironment(new phevsim::testing::ShmClean);
 
 struct Farm {
   std::vector<DdsJob> jobs;

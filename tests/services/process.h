@@ -17,6 +17,10 @@
 #include <string>
 #include <vector>
 
+#include <gtest/gtest.h>
+
+#include "services/shm_cleanup.h"
+
 namespace phevsim::testing {
 
 // A domain id of this test process' own (1..149) so that parallel ctest runs never
@@ -115,6 +119,18 @@ class Process {
   bool exited_ = false;
   int status_ = 0;
   std::string err_;
+};
+
+// The environment of a phevsim child: the test's own DDS domain.
+inline std::map<std::string, std::string> dds_env() { return {{"PHEVSIM_DDS_DOMAIN", std::to_string(test_domain())}}; }
+
+// Like `fastdds shm clean` before the tests of a binary: removes the shared-memory
+// files of processes that died earlier (a test process' own participant keeps its
+// ports until it exits). Register once per test binary with
+// ::testing::AddGlobalTestEnvironment(new ShmClean).
+class ShmClean : public ::testing::Environment {
+ public:
+  void SetUp() override { services::remove_zombie_shm_files(); }
 };
 
 // True while a process with this pid exists (zombies included).
