@@ -59,6 +59,7 @@ struct JobTrack {
   uint32_t attempt = 0;
   std::string worker;  // running on (kRunning / kLogging)
   uint64_t k = 0;      // steps done by the current attempt
+  uint64_t logged = 0; // of them, steps the logger has logged
   FarmResult result;
 };
 
@@ -86,6 +87,7 @@ class FarmScheduler {
         status_(node_.reader<dds::WorkerStatusPubSubType>(topic::kWorkerStatus, TopicKind::kState)),
         report_(node_.reader<dds::WorkerReportPubSubType>(topic::kWorkerReport, TopicKind::kStep)),
         summary_(node_.reader<dds::ScenarioSummaryPubSubType>(topic::kScenarioSummary, TopicKind::kState)),
+        logged_(node_.reader<dds::LoggerProgressPubSubType>(topic::kLoggerProgress, TopicKind::kStep)),
         track_(jobs.size()) {
     for (size_t i = 0; i < jobs.size(); ++i) {
       pending_.push_back(i);
@@ -108,6 +110,7 @@ class FarmScheduler {
       if (departures_.gone(node_.peer("logger"))) throw Error(ErrorCode::kRuntime, "the logger left the farm");
       handle_status();
       handle_reports();
+      handle_logged();
       handle_summaries();
       check_workers();
       schedule();
@@ -235,7 +238,7 @@ class FarmScheduler {
       }
     }
     for (auto& [name, w] : workers_) {
-      if (!w.alive || !w.usable || w.tick_in_flight || w.jobs.empty()) continue;
+      if (!w.alive || !w.usable || w.tick_in_flight || w.jobs.empty() || ahead_of_logger(w)) continue;
       ++w.seq;
       w.tick_in_flight = true;
       w.tick_time = Clock::now();
@@ -258,6 +261,7 @@ class FarmScheduler {
     t.state = JobState::kRunning;
     t.worker = w.name;
     t.k = 0;
+    t.logged = 0;
     t.result.attempts = t.attempt;
     t.result.workers += (t.result.workers.empty() ? "" : ";") + w.name;
     w.jobs.insert(job);
@@ -294,6 +298,30 @@ class FarmScheduler {
         w.jobs.erase(job);
       }
     }
+  }
+
+  void handle_logged() {
+    logged_in_.clear();
+    logged_.drain(logged_in_);
+    for (const auto& p : logged_in_) {
+      for (const auto& lane : p.lanes()) {
+        auto found = index_.find(lane.scenario_id().to_string());
+        if (found == index_.end()) continue;
+        JobTrack& t = track_[found->second];
+        if (t.attempt == lane.attempt()) t.logged = std::max<uint64_t>(t.logged, lane.k());
+      }
+    }
+  }
+
+  // A worker runs no lane more than kFarmLeadBatches ahead of the logger: then no
+  // batch writer ever waits for the logger (services/dds_setup.h).
+  bool ahead_of_logger(const WorkerTrack& w) const {
+    const uint64_t lead = static_cast<uint64_t>(services::kFarmLeadBatches) * o_.steps_per_exchange;
+    for (size_t job : w.jobs) {
+      const JobTrack& t = track_[job];
+      if (t.state == JobState::kRunning && t.k > t.logged + lead) return true;
+    }
+    return false;
   }
 
   void handle_summaries() {
@@ -373,6 +401,8 @@ class FarmScheduler {
   services::Reader<dds::WorkerStatus>& status_;
   services::Reader<dds::WorkerReport>& report_;
   services::Reader<dds::ScenarioSummary>& summary_;
+  services::Reader<dds::LoggerProgress>& logged_;
+  std::vector<dds::LoggerProgress> logged_in_;
   std::vector<JobTrack> track_;
   std::map<std::string, size_t> index_;
   std::map<std::string, WorkerTrack> workers_;

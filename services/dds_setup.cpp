@@ -150,11 +150,15 @@ edds::DomainParticipantQos loopback_participant_qos(const std::string& name) {
   return qos;
 }
 
+// Samples preallocated per history (more are allocated when needed): deep keep-all
+// histories must not preallocate their whole depth of large batches.
+constexpr int32_t kMaxAllocatedSamples = 64;
+
 void size_limits(eprosima::fastdds::dds::ResourceLimitsQosPolicy& limits, int32_t per_instance) {
   limits.max_instances = kMaxScenarios;
   limits.max_samples_per_instance = per_instance;
   limits.max_samples = kMaxScenarios * per_instance;  // Fast DDS: >= max_instances x per instance
-  limits.allocated_samples = per_instance * 4;
+  limits.allocated_samples = std::min(per_instance * 4, kMaxAllocatedSamples);
 }
 
 template <typename Qos>

@@ -63,6 +63,7 @@ constexpr const char* kLaneAssignment = "phevsim/lane_assignment";
 constexpr const char* kFarmTick = "phevsim/farm_tick";
 constexpr const char* kWorkerReport = "phevsim/worker_report";
 constexpr const char* kStepBatch = "phevsim/step_batch";
+constexpr const char* kLoggerProgress = "phevsim/logger_progress";
 }  // namespace topic
 
 // Sizes of the QoS. max_instances must be sized: Fast DDS' default of 10 keyed
@@ -71,9 +72,12 @@ constexpr int32_t kMaxScenarios = 1024;         // keyed instances per topic
 constexpr int32_t kStepDepth = 8;               // lock-step topics: at most 1-2 samples per scenario in flight
 constexpr int32_t kStateDepth = 8;              // control / status / summary (transient local)
 constexpr int32_t kStepDoneBacklog = 1024;      // StepDone samples a slow logger may lag, per scenario
-// Step batches a slow logger may lag, per scenario: a worker's write waits when
-// this many are unacknowledged (back-pressure from the logger).
-constexpr int32_t kBatchBacklog = 8;
+// Step batches unacknowledged per scenario before a worker's write would wait for the
+// logger. The farm keeps each scenario within kFarmLeadBatches of what the logger has
+// logged (logger_progress), so this bound is a safety net, and the memory a slow
+// logger can cost is kFarmLeadBatches batches (<= 100 steps, ~50 kB each) per lane.
+constexpr int32_t kBatchBacklog = 1024;
+constexpr uint32_t kFarmLeadBatches = 64;
 // The batch writers ask for acknowledgements this often (only while samples are
 // unacknowledged): with the 100 ms of the other topics a full backlog waited up to
 // 100 ms for its acknowledgement, and a farm of small batches crawled (measured).

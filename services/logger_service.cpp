@@ -70,6 +70,7 @@ class LoggerService {
         done_(node_.reader<dds::StepDonePubSubType>(topic::kStepDone, TopicKind::kLog)),
         assignments_(node_.reader<dds::LaneAssignmentPubSubType>(topic::kLaneAssignment, TopicKind::kLog)),
         batches_(node_.reader<dds::StepBatchPubSubType>(topic::kStepBatch, TopicKind::kBatch)),
+        progress_(node_.writer<dds::LoggerProgressPubSubType>(topic::kLoggerProgress, TopicKind::kStep)),
         summary_(node_.writer<dds::ScenarioSummaryPubSubType>(topic::kScenarioSummary, TopicKind::kState)),
         status_writer_(node_.writer<dds::ServiceStatusPubSubType>(topic::kServiceStatus, TopicKind::kState)),
         status_(status_writer_, dds::ROLE_LOGGER, "logger") {}
@@ -80,7 +81,7 @@ class LoggerService {
       handle_controls();
       handle_steps();
       handle_assignments();
-      handle_batches();
+      if (handle_batches()) publish_progress();
       announce_ready();
     }
   }
@@ -177,10 +178,27 @@ class LoggerService {
     }
   }
 
-  void handle_batches() {
+  // True when any batch arrived.
+  bool handle_batches() {
     batches_in_.clear();
     batches_.drain(batches_in_);
     for (const auto& b : batches_in_) log_batch(b);
+    return !batches_in_.empty();
+  }
+
+  void publish_progress() {
+    progress_out_.seq(++progress_seq_);
+    auto& lanes = progress_out_.lanes();
+    lanes.clear();
+    for (const auto& [id, h] : farm_logs_) {
+      dds::LaneReport r;
+      r.scenario_id(id);
+      r.attempt(h->attempt);
+      r.k(h->next_k);
+      r.state(dds::LANE_RUNNING);
+      lanes.push_back(std::move(r));
+    }
+    if (!progress_.write(progress_out_)) spdlog::error("cannot publish the logger's progress");
   }
 
   void log_batch(const dds::StepBatch& b) {
@@ -278,6 +296,7 @@ class LoggerService {
   Reader<dds::StepDone>& done_;
   Reader<dds::LaneAssignment>& assignments_;
   Reader<dds::StepBatch>& batches_;
+  Writer<dds::LoggerProgress>& progress_;
   Writer<dds::ScenarioSummary>& summary_;
   Writer<dds::ServiceStatus>& status_writer_;
   StatusReporter status_;
@@ -289,6 +308,8 @@ class LoggerService {
   std::vector<dds::LaneAssignment> assignments_in_;
   std::vector<dds::StepBatch> batches_in_;
   std::deque<std::string> published_;
+  dds::LoggerProgress progress_out_;
+  uint64_t progress_seq_ = 0;
   dds::ScenarioSummary summary_out_;
 };
 

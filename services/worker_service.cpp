@@ -8,6 +8,7 @@
 // WorkerReport. Lanes that finished or failed are freed after the report.
 #include <unistd.h>
 
+#include <deque>
 #include <iostream>
 #include <map>
 #include <memory>
@@ -27,6 +28,8 @@ namespace {
 
 constexpr uint32_t kDefaultLanes = 32;
 constexpr size_t kHostNameMaxLength = 255;
+// Finished scenarios whose step-batch instance stays registered (< kMaxScenarios).
+constexpr size_t kInstancesKept = 256;
 
 struct WorkerOptions {
   ServiceOptions service;
@@ -231,13 +234,20 @@ class WorkerService {
       const bool over = r.state() != dds::LANE_RUNNING;
       report_out_.lanes().push_back(std::move(r));
       if (over) {
-        forget_instance(batch_, lane.id);
+        finished_.push_back(lane.id);
         it = lanes_.erase(it);
       } else {
         ++it;
       }
     }
     if (!report_.write(report_out_)) spdlog::error("cannot publish the report of tick {}", seq);
+    // Instances of finished scenarios are freed late: unregistering at once dropped
+    // their last batches before the logger had them (measured: "steps 17800..
+    // missing"). kInstancesKept later, they were acknowledged long ago.
+    while (finished_.size() > kInstancesKept) {
+      if (lanes_.count(finished_.front()) == 0) forget_instance(batch_, finished_.front());
+      finished_.pop_front();
+    }
   }
 
   // Runs up to `steps` steps of a lane and publishes them as one batch.
@@ -283,7 +293,8 @@ class WorkerService {
   std::map<std::string, std::unique_ptr<Lane>> lanes_;
   std::vector<dds::LaneAssignment> received_;
   std::vector<dds::FarmTick> tick_in_;
-  std::vector<dds::LaneReport> failures_;  // lanes that failed outside a tick, reported with the next one
+  std::vector<dds::LaneReport> failures_;
+  std::deque<std::string> finished_;  // scenario ids whose batch instance is still registered  // lanes that failed outside a tick, reported with the next one
   uint64_t last_seq_ = 0;
   dds::FarmTick pending_tick_;
   bool has_pending_tick_ = false;
