@@ -9,6 +9,7 @@
 #include "orchestrator/farm_command.h"
 #include "orchestrator/predictor_command.h"
 #include "orchestrator/rank_command.h"
+#include "orchestrator/reproduce_command.h"
 #include "orchestrator/run_command.h"
 #include "plant/error.h"
 #include "services/service_common.h"
@@ -34,6 +35,7 @@ const char* kUsage =
     "  cycle stats CYCLE...    distance, times, speeds and stops of cycles (paper Table 2)\n"
     "  predictor dataset|train the EV-mode SOC forecaster: training data, training\n"
     "  rank CYCLE...           every controller against the dynamic-programming optimum\n"
+    "  reproduce               the paper's section 5 as a farm, and the report docs/reproduction.md\n"
     "  help                    this text\n"
     "\n"
     "`phevsim COMMAND --help` describes each command. Run-time data (cycles, maps,\n"
@@ -60,6 +62,7 @@ int dispatch(const std::string& command, const std::vector<std::string>& rest) {
   if (command == "worker") return phevsim::services::worker_main(rest);
   if (command == "farm") return phevsim::farm_command(rest);
   if (command == "rank") return phevsim::rank_command(rest);
+  if (command == "reproduce") return phevsim::reproduce_command(rest);
   if (command == "predictor") return phevsim::run_predictor_command(rest);
   std::cerr << "phevsim: unknown command '" << command << "'\n" << kUsage;
   return 2;
