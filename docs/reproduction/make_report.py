@@ -45,6 +45,7 @@ CONTROLLER_LABEL = {"fuzzy_ml": "fuzzy_ml (paper's)", "cdcs": "cdcs (base)", "ec
 CONTROLLER_COLOUR = {"fuzzy_ml": "tab:blue", "cdcs": "tab:orange", "ecms": "tab:green", "ev": "tab:purple"}
 CYCLES = ["wltc_class3b", "tehran_1", "tehran_2", "tehran_3", "tehran_4", "tehran_5", "tehran_6"]
 CYCLE_LABEL = {"wltc_class3b": "WLTC", **{f"tehran_{i}": f"Tehran {i}" for i in range(1, 7)}}
+CHUNK_SEPARATOR = "--"
 GROUPS = ["ev", "constant_speed", "wltc_split", "initial_soc", "cycles", "soh"]
 
 # ---------------------------------------------------------------- paper numbers
@@ -88,7 +89,9 @@ PAPER_WLTC_TABLE2 = (23450, 1800, 46)  # m, s, km/h
 
 # ---------------------------------------------------------------- reading
 def read_table(farm_dir):
-    """The farm table: the CSV in farm_dir whose header starts with the lead columns."""
+    """The farm tables in farm_dir (CSVs whose header starts with the lead columns),
+    joined: `phevsim reproduce` runs the matrix as chunk farms named FARM--GROUP[-N]."""
+    names, rows = set(), []
     for name in sorted(os.listdir(farm_dir)):
         if not name.endswith(".csv"):
             continue
@@ -96,8 +99,13 @@ def read_table(farm_dir):
         with open(path, newline="") as f:
             reader = csv.DictReader(f)
             if reader.fieldnames and reader.fieldnames[:3] == ["index", "label", "group"]:
-                return name[:-4], list(reader)
-    raise SystemExit(f"make_report: no farm table (index,label,group,...) in {farm_dir}")
+                names.add(name[:-4].split(CHUNK_SEPARATOR)[0])
+                rows.extend(reader)
+    if not names:
+        raise SystemExit(f"make_report: no farm table (index,label,group,...) in {farm_dir}")
+    if len(names) > 1:
+        raise SystemExit(f"make_report: tables of several farms in {farm_dir}: {', '.join(sorted(names))}")
+    return names.pop(), rows
 
 
 def num(row, column):
