@@ -254,6 +254,8 @@ def fmt(value, digits=2):
         return "—"
     if isinstance(value, str):
         return value
+    if abs(value) < 1e-9:  # rounding noise of a difference of equal figures
+        value = 0.0
     if value != 0 and abs(value) < 10 ** (-digits):
         return f"{value:.2g}"
     return f"{value:.{digits}f}"
@@ -388,6 +390,29 @@ class Report:
         md("- **Step and traces**: 0.1 s step; traces every 10 steps (1 s). Every table figure comes from the "
            "run summaries (every step); the figures' cumulative emissions integrate the 1 s trace rates.")
         md("- **Difference** = phevsim − paper (relative in brackets).")
+        md()
+        ev = farm.one("ev")
+        ev_kwh = num(ev, "electricity_kWh_per_100km")
+        md("## Why most figures differ, in short")
+        md()
+        md("1. **The paper's controller holds the charge high; ours spend it.** The paper has the ICE supply 51 % of "
+           "the energy on WLTC from 90 % and “ensure the SOC reaches 80 % by the end”. Our fuzzy_ml, cdcs and "
+           "ecms aim at 25 % by the trip end (the paper's own rule base, `docs/energy-management.md`, prioritises EV "
+           "while the forecast says the battery lasts). From 90 % the 20 kWh pack holds ~13 kWh above 25 %, so "
+           "every trip here up to ~70 km is driven (nearly) in EV: no engine share, no emissions, FC_total = "
+           "FC_elect.")
+        if ev_kwh:
+            md(f"2. **The paper's FC_elect is far below the energy an EV WLTC takes.** Ours: {ev_kwh:.1f} kWh/100 km "
+               f"at the terminals = {ev_kwh / KWH_PER_LITRE:.2f} L/100 km (and the paper's own 84 km on 16 kWh is "
+               f"19 kWh/100 km); the paper's WLTC FC_elect is 0.487 (Figure 11) and 0.62–0.79 (Figure 13) "
+               "L/100 km, i.e. 4–7 kWh/100 km at 8.9 kWh/L. Either most of its distance was driven by the engine "
+               "or its electricity is counted another way (it does not say how); its figures cannot be matched "
+               "by one convention together with its EV-mode result.")
+        md("3. **The Tehran routes are synthetic** (Table 2's statistics, not the recordings): per-route figures "
+           "compare a route's statistics, not its driving.")
+        md("4. **The paper contradicts itself** in places (27 % vs 84 km; WLTC FC_total 1.277 in Figure 11 vs "
+           "2.867 at SOH 100 % in Figure 13; Tehran 4 / 5 / 6 swapped between Table 2 and the text); each is "
+           "marked where it occurs.")
         md()
 
     # ------------------------------------------------------------ 1. EV
