@@ -1,0 +1,311 @@
+#include "orchestrator/reproduce_command.h"
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cmath>
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+
+#include "orchestrator/config_loader.h"
+#include "orchestrator/farm_command.h"
+#include "orchestrator/farm_spec.h"
+#include "orchestrator/run_command.h"
+#include "orchestrator/summary.h"
+#include "plant/data_root.h"
+#include "plant/error.h"
+
+#include <google/protobuf/text_format.h>
+
+namespace phevsim {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// Debian's interpreter, the one python3-matplotlib installs for (DESIGN §7): a bare
+// `python3` on PATH may be another interpreter without it.
+constexpr const char* kPython = "/usr/bin/python3";
+constexpr const char* kFullFarm = "orchestrator/data/farms/paper_section5.pbtxt";
+constexpr const char* kReducedFarm = "orchestrator/data/farms/paper_section5_reduced.pbtxt";
+constexpr const char* kReportScript = "docs/reproduction/make_report.py";
+constexpr const char* kCommittedReport = "docs/reproduction.md";
+constexpr const char* kReducedReportName = "reproduction.md";
+constexpr const char* kReportExtension = ".md";
+constexpr int kMaxWorkers = 64;
+// Scenarios per farm run. Measured on the 2-core VM (Fast DDS 2.9.1): farms of up to
+// ~30 scenarios run at ~60,000 scenario-steps/s; a 105-scenario farm lost step batches
+// at the logger (4 failed) and the whole 160-scenario matrix in one run stalled until
+// the logger left. So the matrix runs as chunks of at most this many scenarios.
+constexpr size_t kMaxScenariosPerRun = 32;
+// A chunk with a failed scenario runs once more, whole (its scenarios are independent).
+constexpr int kChunkAttempts = 2;
+// Chunk farms are named <farm><kChunkSeparator><group>[-<n>]; the report joins their tables.
+constexpr const char* kChunkSeparator = "--";
+constexpr int kExecFailed = 127;
+
+const char* reproduce_usage() {
+  return "usage: phevsim reproduce [options]\n"
+         "\n"
+         "Runs the paper's section 5 (EV mode, constant speeds, WLTC power split and\n"
+         "initial SOC, Tehran cycles, SOH) as one farm with fuzzy_ml, cdcs and ecms\n"
+         "(orchestrator/data/farms/paper_section5.pbtxt) and writes the reproduction report:\n"
+         "every number of the paper beside ours, one figure per paper figure\n"
+         "(docs/reproduction/make_report.py, run with /usr/bin/python3 and matplotlib).\n"
+         "\n"
+         "options:\n"
+         "  --reduced       the CI farm (paper_section5_reduced.pbtxt: fewer values, short\n"
+         "                  cycles); its report goes to OUT/reproduction.md by default, never\n"
+         "                  to the committed docs/reproduction.md\n"
+         "  --out DIR       farm results (default: the farm's output_directory,\n"
+         "                  out/paper_section5[_reduced]); an earlier run there is replaced\n"
+         "  --report FILE   the report (.md; default docs/reproduction.md of the source tree,\n"
+         "                  or OUT/reproduction.md with --reduced); figures go to FILE\n"
+         "                  without .md, e.g. docs/reproduction/\n"
+         "  --workers N     local farm workers (default 2)\n"
+         "  --quiet         no progress, no final lines\n"
+         "  -h, --help      this text\n"
+         "\n"
+         "exit status: 0 done, 3 some scenario failed (the report marks it), 2 bad input or\n"
+         "python3 / matplotlib missing, 4 the farm or the report could not run\n";
+}
+
+std::string absolute(const std::string& path) { return std::filesystem::absolute(path).lexically_normal().string(); }
+
+bool ends_with(const std::string& text, const std::string& tail) {
+  return text.size() >= tail.size() && text.compare(text.size() - tail.size(), tail.size(), tail) == 0;
+}
+
+// Runs argv (no shell), stdout and stderr inherited, or to /dev/null when `silent`;
+// returns the exit status (kExecFailed when it could not start, 128 + n on signal n).
+int run_child(const std::vector<std::string>& argv, bool silent) {
+  std::fflush(nullptr);
+  const pid_t pid = ::fork();
+  if (pid < 0) throw Error(ErrorCode::kRuntime, "reproduce: fork failed");
+  if (pid == 0) {
+    if (silent) {
+      if (std::FILE* null = std::fopen("/dev/null", "w")) {
+        ::dup2(fileno(null), STDOUT_FILENO);
+        ::dup2(fileno(null), STDERR_FILENO);
+      }
+    }
+    std::vector<char*> args;
+    for (const auto& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    ::execv(args[0], args.data());
+    ::_exit(kExecFailed);
+  }
+  int status = 0;
+  while (::waitpid(pid, &status, 0) < 0) {
+    if (errno != EINTR) throw Error(ErrorCode::kRuntime, "reproduce: waitpid failed");
+  }
+  if (WIFEXITED(status)) return WEXITSTATUS(status);
+  return WIFSIGNALED(status) ? 128 + WTERMSIG(status) : kExecFailed;
+}
+
+// Before the farm runs (a full run takes minutes): python3 and matplotlib are there.
+void check_python() {
+  if (::access(kPython, X_OK) != 0) {
+    throw Error(ErrorCode::kConfig, std::string("reproduce: ") + kPython +
+                                        " not found: the report needs Debian's python3 with matplotlib "
+                                        "(apt-get install python3-matplotlib; deploy/install-deps.sh)");
+  }
+  if (run_child({kPython, "-c", "import matplotlib; matplotlib.use('Agg'); import matplotlib.pyplot"}, true) != 0) {
+    throw Error(ErrorCode::kConfig, std::string("reproduce: ") + kPython +
+                                        " has no matplotlib: apt-get install python3-matplotlib "
+                                        "(deploy/install-deps.sh)");
+  }
+}
+
+// Scenarios of one group: the product of its sweeps' and the farm's sweeps' lengths.
+size_t sweep_length(const config::Sweep& sweep) {
+  if (sweep.values_size() > 0) return static_cast<size_t>(sweep.values_size());
+  if (!sweep.has_range()) return 1;
+  const auto& r = sweep.range();
+  return static_cast<size_t>(std::floor((r.to() - r.from()) / r.step() + 1e-6)) + 1;
+}
+
+// The farm split into chunk farms of at most kMaxScenariosPerRun scenarios: one per
+// group, a large group cut along the values of its first sweep. Labels, fingerprints and
+// results are those of the whole farm (a scenario is the same spec either way).
+std::vector<config::FarmSpec> chunk_farm(const config::FarmSpec& farm) {
+  size_t farm_factor = 1;
+  for (const auto& sw : farm.sweep()) farm_factor *= sweep_length(sw);
+  std::vector<config::FarmSpec> chunks;
+  auto add = [&](const config::Group& group, const std::string& suffix) {
+    config::FarmSpec c = farm;
+    c.clear_group();
+    *c.add_group() = group;
+    c.set_name(farm.name() + kChunkSeparator + group.name() + suffix);
+    chunks.push_back(c);
+  };
+  for (const auto& group : farm.group()) {
+    size_t n = farm_factor;
+    for (const auto& sw : group.sweep()) n *= sweep_length(sw);
+    if (n <= kMaxScenariosPerRun || group.sweep_size() == 0 || group.sweep(0).values_size() < 2) {
+      add(group, "");
+      continue;
+    }
+    // One chunk per value of the first sweep (its `with` companions cut alike).
+    const config::Sweep& first = group.sweep(0);
+    for (int v = 0; v < first.values_size(); ++v) {
+      config::Group part = group;
+      config::Sweep* sw = part.mutable_sweep(0);
+      sw->clear_values();
+      sw->add_values(first.values(v));
+      for (int w = 0; w < first.with_size(); ++w) {
+        config::Sweep* with = sw->mutable_with(w);
+        with->clear_values();
+        with->add_values(first.with(w).values(v));
+      }
+      add(part, "-" + std::to_string(v + 1));
+    }
+  }
+  return chunks;
+}
+
+}  // namespace
+
+std::string figures_dir_of(const std::string& report_path) {
+  const std::string stem =
+      ends_with(report_path, kReportExtension) ? report_path.substr(0, report_path.size() - 3) : report_path + ".d";
+  return stem + "/";
+}
+
+ReproduceOutcome run_reproduce(const ReproduceRequest& request) {
+  const std::string root = data_root();
+  const std::string script = join_path(root, kReportScript);
+  if (::access(script.c_str(), R_OK) != 0) {
+    throw Error(ErrorCode::kConfig, "reproduce: the report script " + script +
+                                        " is missing (data root: $PHEVSIM_DATA_DIR, else the source tree)");
+  }
+  ReproduceOutcome outcome;
+  const std::string committed = absolute(join_path(root, kCommittedReport));
+  if (!request.report_path.empty()) {
+    if (!ends_with(request.report_path, kReportExtension)) {
+      throw Error(ErrorCode::kConfig, "reproduce: --report '" + request.report_path + "': a .md file is expected");
+    }
+    outcome.report_path = absolute(request.report_path);
+    if (request.reduced && outcome.report_path == committed) {
+      throw Error(ErrorCode::kConfig, "reproduce: --reduced may not write the committed report " + committed +
+                                          " (it is the full run's)");
+    }
+  }
+  check_python();
+
+  const std::string farm_path = join_path(root, request.reduced ? kReducedFarm : kFullFarm);
+  config::FarmSpec spec;
+  load_config_file(farm_path, &spec);  // every file field absolute: the chunks may live anywhere
+  if (spec.group_size() == 0) throw Error(ErrorCode::kConfig, farm_path + ": the paper farm needs one group per experiment");
+  load_farm(farm_path);  // the whole matrix validated before anything runs
+  const std::string farm_dir = absolute(request.out_dir.empty() ? spec.output_directory() : request.out_dir);
+  make_directories(farm_dir);
+  // Tables of an earlier run (whole farm or chunks): the report joins every table here.
+  for (const auto& entry : std::filesystem::directory_iterator(farm_dir)) {
+    const std::string name = entry.path().filename().string();
+    if (entry.is_regular_file() && name.rfind(spec.name(), 0) == 0 && ends_with(name, ".csv")) {
+      std::filesystem::remove(entry.path());
+    }
+  }
+  const std::string chunk_dir = join_path(farm_dir, ".chunks");
+  make_directories(chunk_dir);
+  for (const config::FarmSpec& chunk : chunk_farm(spec)) {
+    std::string text;
+    google::protobuf::TextFormat::PrintToString(chunk, &text);
+    const std::string chunk_path = join_path(chunk_dir, chunk.name() + ".pbtxt");
+    write_file_atomically(chunk_path, "# written by `phevsim reproduce` from " + farm_path + "\n" + text);
+    FarmRequest farm;
+    farm.farm_path = chunk_path;
+    farm.out_dir = farm_dir;
+    farm.fresh = true;  // the report describes this run alone
+    farm.workers = request.workers;
+    farm.quiet = request.quiet;
+    FarmOutcome ran;
+    for (int attempt = 1; attempt <= kChunkAttempts; ++attempt) {
+      ran = run_farm_request(farm);
+      if (ran.failed == 0) break;
+      if (!request.quiet && attempt < kChunkAttempts) {
+        std::fprintf(stderr, "reproduce: %s: %zu scenarios failed; running the chunk again\n", chunk.name().c_str(),
+                     ran.failed);
+      }
+    }
+    outcome.done += ran.done;
+    outcome.failed += ran.failed;
+    outcome.farm_wall_s += ran.wall_s;
+  }
+  outcome.table_path = join_path(farm_dir, spec.name() + kChunkSeparator + "*.csv");
+
+  if (outcome.report_path.empty()) {
+    outcome.report_path = request.reduced ? join_path(farm_dir, kReducedReportName) : committed;
+  }
+  outcome.figures_dir = figures_dir_of(outcome.report_path);
+  make_directories(outcome.figures_dir);
+
+  char wall[32];
+  std::snprintf(wall, sizeof wall, "%.1f", outcome.farm_wall_s);
+  std::vector<std::string> argv = {kPython, script, "--farm-dir", farm_dir, "--out", outcome.report_path,
+                                   "--figures", outcome.figures_dir, "--farm-wall-s", wall};
+  // The script reads Table 2's statistics of our cycles from `phevsim cycle stats`.
+  std::error_code ec;
+  const std::string self = std::filesystem::read_symlink("/proc/self/exe", ec).string();
+  if (!ec) {
+    argv.push_back("--phevsim");
+    argv.push_back(self);
+  }
+  if (request.quiet) argv.push_back("--quiet");
+  const auto start = Clock::now();
+  const int status = run_child(argv, false);
+  outcome.report_wall_s = std::chrono::duration<double>(Clock::now() - start).count();
+  if (status != 0) {
+    throw Error(ErrorCode::kRuntime, "reproduce: the report script " + script + " failed (exit status " +
+                                         std::to_string(status) + "); farm results are in " + farm_dir);
+  }
+  return outcome;
+}
+
+int reproduce_command(const std::vector<std::string>& args) {
+  ReproduceRequest request;
+  for (size_t i = 0; i < args.size(); ++i) {
+    const std::string& a = args[i];
+    auto value = [&]() -> const std::string& {
+      if (i + 1 >= args.size()) throw Error(ErrorCode::kConfig, "reproduce: " + a + " needs a value");
+      return args[++i];
+    };
+    if (a == "-h" || a == "--help") {
+      std::cout << reproduce_usage();
+      return 0;
+    } else if (a == "--reduced") {
+      request.reduced = true;
+    } else if (a == "--quiet") {
+      request.quiet = true;
+    } else if (a == "--out") {
+      request.out_dir = value();
+    } else if (a == "--report") {
+      request.report_path = value();
+    } else if (a == "--workers") {
+      const std::string& v = value();
+      char* end = nullptr;
+      const long n = std::strtol(v.c_str(), &end, 10);
+      if (end == v.c_str() || *end != '\0' || n < 1 || n > kMaxWorkers) {
+        throw Error(ErrorCode::kConfig,
+                    "reproduce: --workers '" + v + "': an integer in 1.." + std::to_string(kMaxWorkers) + " is allowed");
+      }
+      request.workers = static_cast<int>(n);
+    } else {
+      throw Error(ErrorCode::kConfig, "reproduce: unknown argument '" + a + "'\n" + reproduce_usage());
+    }
+  }
+  const ReproduceOutcome outcome = run_reproduce(request);
+  if (!request.quiet) {
+    std::printf("reproduce: %zu scenarios done, %zu failed; farm %.1f s, report %.1f s\n", outcome.done,
+                outcome.failed, outcome.farm_wall_s, outcome.report_wall_s);
+    std::printf("table:   %s\nreport:  %s\nfigures: %s\n", outcome.table_path.c_str(), outcome.report_path.c_str(),
+                outcome.figures_dir.c_str());
+  }
+  return outcome.failed > 0 ? 3 : 0;
+}
+
+}  // namespace phevsim
