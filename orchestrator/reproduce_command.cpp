@@ -4,7 +4,6 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <cmath>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -18,8 +17,6 @@
 #include "orchestrator/summary.h"
 #include "plant/data_root.h"
 #include "plant/error.h"
-
-#include <google/protobuf/text_format.h>
 
 namespace phevsim {
 namespace {
@@ -36,15 +33,6 @@ constexpr const char* kCommittedReport = "docs/reproduction.md";
 constexpr const char* kReducedReportName = "reproduction.md";
 constexpr const char* kReportExtension = ".md";
 constexpr int kMaxWorkers = 64;
-// Scenarios per farm run. Measured on the 2-core VM (Fast DDS 2.9.1): farms of up to
-// ~30 scenarios run at ~60,000 scenario-steps/s; a 105-scenario farm lost step batches
-// at the logger (4 failed) and the whole 160-scenario matrix in one run stalled until
-// the logger left. So the matrix runs as chunks of at most this many scenarios.
-constexpr size_t kMaxScenariosPerRun = 32;
-// A chunk with a failed scenario runs once more, whole (its scenarios are independent).
-constexpr int kChunkAttempts = 2;
-// Chunk farms are named <farm><kChunkSeparator><group>[-<n>]; the report joins their tables.
-constexpr const char* kChunkSeparator = "--";
 constexpr int kExecFailed = 127;
 
 const char* reproduce_usage() {
@@ -120,53 +108,6 @@ void check_python() {
   }
 }
 
-// Scenarios of one group: the product of its sweeps' and the farm's sweeps' lengths.
-size_t sweep_length(const config::Sweep& sweep) {
-  if (sweep.values_size() > 0) return static_cast<size_t>(sweep.values_size());
-  if (!sweep.has_range()) return 1;
-  const auto& r = sweep.range();
-  return static_cast<size_t>(std::floor((r.to() - r.from()) / r.step() + 1e-6)) + 1;
-}
-
-// The farm split into chunk farms of at most kMaxScenariosPerRun scenarios: one per
-// group, a large group cut along the values of its first sweep. Labels, fingerprints and
-// results are those of the whole farm (a scenario is the same spec either way).
-std::vector<config::FarmSpec> chunk_farm(const config::FarmSpec& farm) {
-  size_t farm_factor = 1;
-  for (const auto& sw : farm.sweep()) farm_factor *= sweep_length(sw);
-  std::vector<config::FarmSpec> chunks;
-  auto add = [&](const config::Group& group, const std::string& suffix) {
-    config::FarmSpec c = farm;
-    c.clear_group();
-    *c.add_group() = group;
-    c.set_name(farm.name() + kChunkSeparator + group.name() + suffix);
-    chunks.push_back(c);
-  };
-  for (const auto& group : farm.group()) {
-    size_t n = farm_factor;
-    for (const auto& sw : group.sweep()) n *= sweep_length(sw);
-    if (n <= kMaxScenariosPerRun || group.sweep_size() == 0 || group.sweep(0).values_size() < 2) {
-      add(group, "");
-      continue;
-    }
-    // One chunk per value of the first sweep (its `with` companions cut alike).
-    const config::Sweep& first = group.sweep(0);
-    for (int v = 0; v < first.values_size(); ++v) {
-      config::Group part = group;
-      config::Sweep* sw = part.mutable_sweep(0);
-      sw->clear_values();
-      sw->add_values(first.values(v));
-      for (int w = 0; w < first.with_size(); ++w) {
-        config::Sweep* with = sw->mutable_with(w);
-        with->clear_values();
-        with->add_values(first.with(w).values(v));
-      }
-      add(part, "-" + std::to_string(v + 1));
-    }
-  }
-  return chunks;
-}
-
 }  // namespace
 
 std::string figures_dir_of(const std::string& report_path) {
@@ -197,46 +138,22 @@ ReproduceOutcome run_reproduce(const ReproduceRequest& request) {
   check_python();
 
   const std::string farm_path = join_path(root, request.reduced ? kReducedFarm : kFullFarm);
-  config::FarmSpec spec;
-  load_config_file(farm_path, &spec);  // every file field absolute: the chunks may live anywhere
-  if (spec.group_size() == 0) throw Error(ErrorCode::kConfig, farm_path + ": the paper farm needs one group per experiment");
-  load_farm(farm_path);  // the whole matrix validated before anything runs
-  const std::string farm_dir = absolute(request.out_dir.empty() ? spec.output_directory() : request.out_dir);
-  make_directories(farm_dir);
-  // Tables of an earlier run (whole farm or chunks): the report joins every table here.
-  for (const auto& entry : std::filesystem::directory_iterator(farm_dir)) {
-    const std::string name = entry.path().filename().string();
-    if (entry.is_regular_file() && name.rfind(spec.name(), 0) == 0 && ends_with(name, ".csv")) {
-      std::filesystem::remove(entry.path());
-    }
+  const Farm farm = load_farm(farm_path);  // the whole matrix validated before anything runs
+  if (farm.spec.group_size() == 0) {
+    throw Error(ErrorCode::kConfig, farm_path + ": the paper farm needs one group per experiment");
   }
-  const std::string chunk_dir = join_path(farm_dir, ".chunks");
-  make_directories(chunk_dir);
-  for (const config::FarmSpec& chunk : chunk_farm(spec)) {
-    std::string text;
-    google::protobuf::TextFormat::PrintToString(chunk, &text);
-    const std::string chunk_path = join_path(chunk_dir, chunk.name() + ".pbtxt");
-    write_file_atomically(chunk_path, "# written by `phevsim reproduce` from " + farm_path + "\n" + text);
-    FarmRequest farm;
-    farm.farm_path = chunk_path;
-    farm.out_dir = farm_dir;
-    farm.fresh = true;  // the report describes this run alone
-    farm.workers = request.workers;
-    farm.quiet = request.quiet;
-    FarmOutcome ran;
-    for (int attempt = 1; attempt <= kChunkAttempts; ++attempt) {
-      ran = run_farm_request(farm);
-      if (ran.failed == 0) break;
-      if (!request.quiet && attempt < kChunkAttempts) {
-        std::fprintf(stderr, "reproduce: %s: %zu scenarios failed; running the chunk again\n", chunk.name().c_str(),
-                     ran.failed);
-      }
-    }
-    outcome.done += ran.done;
-    outcome.failed += ran.failed;
-    outcome.farm_wall_s += ran.wall_s;
-  }
-  outcome.table_path = join_path(farm_dir, spec.name() + kChunkSeparator + "*.csv");
+  const std::string farm_dir = absolute(request.out_dir.empty() ? farm.spec.output_directory() : request.out_dir);
+  FarmRequest run;
+  run.farm_path = farm_path;
+  run.out_dir = farm_dir;
+  run.fresh = true;  // the report describes this run alone
+  run.workers = request.workers;
+  run.quiet = request.quiet;
+  const FarmOutcome ran = run_farm_request(run);
+  outcome.done = ran.done;
+  outcome.failed = ran.failed;
+  outcome.farm_wall_s = ran.wall_s;
+  outcome.table_path = ran.table_path;
 
   if (outcome.report_path.empty()) {
     outcome.report_path = request.reduced ? join_path(farm_dir, kReducedReportName) : committed;

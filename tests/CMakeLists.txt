@@ -20,7 +20,7 @@ foreach(area plant controller orchestrator services)
                                                  PHEVSIM_BINARY="$<TARGET_FILE:phevsim>")
     add_dependencies(${target} phevsim)
     set(extra_properties)
-    if(target MATCHES "^services_(load|dds_run|foreign_subscriber|farm|netns)_test$")
+    if(target MATCHES "^services_(load|dds_run|foreign_subscriber|farm|netns|reproduce)_test$")
       # Multi-process DDS runs (up to a dozen processes on a 2-core machine): one at a
       # time, so that the stop-time bound of the fault tests (2 s) measures the system,
       # not the contention of other tests.

@@ -90,7 +90,7 @@ PAPER_WLTC_TABLE2 = (23450, 1800, 46)  # m, s, km/h
 # ---------------------------------------------------------------- reading
 def read_table(farm_dir):
     """The farm tables in farm_dir (CSVs whose header starts with the lead columns),
-    joined: `phevsim reproduce` runs the matrix as chunk farms named FARM--GROUP[-N]."""
+    joined (one table from `phevsim reproduce`; farms run in parts FARM--PART also do)."""
     names, rows = set(), []
     for name in sorted(os.listdir(farm_dir)):
         if not name.endswith(".csv"):
