@@ -134,7 +134,7 @@ class FarmScheduler {
  private:
   void wait_for_logger() {
     const std::string logger = node_.peer("logger");
-    while (assign_.matched_with(logger) < 1 || summary_.matched_with(logger) < 1) {
+    while (assign_.matched_with(logger) < 1 || summary_.matched_with(logger) < 1 || logged_.matched_with(logger) < 1) {
       node_.inbox().wait_for(std::chrono::milliseconds(kWaitSlice_ms));
       if (interrupted()) throw Error(ErrorCode::kRuntime, "farm interrupted");
       if (o_.logger_lost) {

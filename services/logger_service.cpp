@@ -81,7 +81,10 @@ class LoggerService {
       handle_controls();
       handle_steps();
       handle_assignments();
-      if (handle_batches()) publish_progress();
+      // After new batches, and every poll period while farm scenarios are held (the
+      // farm holds its workers back until it hears of progress: never leave it waiting).
+      const bool logged = handle_batches();
+      if (logged || (!farm_logs_.empty() && ms_since(last_progress_) >= kPollPeriod_ms)) publish_progress();
       announce_ready();
     }
   }
@@ -187,6 +190,7 @@ class LoggerService {
   }
 
   void publish_progress() {
+    last_progress_ = std::chrono::steady_clock::now();
     progress_out_.seq(++progress_seq_);
     auto& lanes = progress_out_.lanes();
     lanes.clear();
@@ -310,6 +314,11 @@ class LoggerService {
   std::deque<std::string> published_;
   dds::LoggerProgress progress_out_;
   uint64_t progress_seq_ = 0;
+  std::chrono::steady_clock::time_point last_progress_ = std::chrono::steady_clock::now();
+
+  static int64_t ms_since(std::chrono::steady_clock::time_point t) {
+    return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t).count();
+  }
   dds::ScenarioSummary summary_out_;
 };
 
