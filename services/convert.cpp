@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include "orchestrator/config_loader.h"
+#include "plant/error.h"
+
 namespace phevsim::services {
 namespace {
 
@@ -163,6 +166,16 @@ std::string check_step_done(const dds::StepDone& s) {
     return "a state-of-health field is not a finite number";
   }
   return "";
+}
+
+config::ScenarioSpec scenario_of(const dds::LaneAssignment& a) {
+  config::ScenarioSpec spec;
+  const auto& bytes = a.scenario_protobuf();
+  if (!spec.ParseFromArray(bytes.data(), static_cast<int>(bytes.size()))) {
+    throw Error(ErrorCode::kInput, "the assignment of scenario " + id_of(a) + " holds no valid ScenarioSpec");
+  }
+  validate_config("scenario " + id_of(a), ".", &spec);
+  return spec;
 }
 
 }  // namespace phevsim::services

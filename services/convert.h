@@ -8,6 +8,7 @@
 
 #include "phevsim_dds.h"
 #include "plant/vehicle.h"
+#include "scenario.pb.h"
 
 namespace phevsim::services {
 
@@ -32,6 +33,10 @@ constexpr double kSetPointRangeFactor = 2.0;
 std::string check_command(const dds::ControlCommand& c, const EngineParams& engine);
 // A step result: known modes and every number finite.
 std::string check_step_done(const dds::StepDone& s);
+
+// The scenario of a farm assignment, validated on receipt like any scenario file
+// (every file field absolute). Throws Error(kInput / kConfig).
+config::ScenarioSpec scenario_of(const dds::LaneAssignment& a);
 
 // The scenario id of a sample as a std::string.
 template <typename Sample>

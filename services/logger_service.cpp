@@ -160,13 +160,7 @@ class LoggerService {
       if (it != farm_logs_.end() && it->second->attempt >= a.attempt()) continue;
       farm_logs_.erase(id);
       try {
-        config::ScenarioSpec spec;
-        const auto& bytes = a.scenario_protobuf();
-        if (!spec.ParseFromArray(bytes.data(), static_cast<int>(bytes.size()))) {
-          throw Error(ErrorCode::kInput, "the assignment's scenario is not a valid ScenarioSpec");
-        }
-        validate_config("scenario " + id, ".", &spec);
-        farm_logs_[id] = std::make_unique<HostedLog>(load_scenario_spec(std::move(spec), "scenario " + id),
+        farm_logs_[id] = std::make_unique<HostedLog>(load_scenario_spec(scenario_of(a), "scenario " + id),
                                                      a.write_files(), a.output_dir().to_string(), a.attempt());
       } catch (const std::exception& e) {
         publish_summary(id, 0, nullptr, std::string("logger cannot load the scenario: ") + e.what());

@@ -86,22 +86,11 @@ bool parse_worker_args(const std::vector<std::string>& args, WorkerOptions* out)
   return true;
 }
 
-// The scenario of an assignment, validated on receipt like any file.
-config::ScenarioSpec spec_of(const dds::LaneAssignment& a) {
-  config::ScenarioSpec spec;
-  const auto& bytes = a.scenario_protobuf();
-  if (!spec.ParseFromArray(bytes.data(), static_cast<int>(bytes.size()))) {
-    throw Error(ErrorCode::kInput, "the assignment's scenario is not a valid ScenarioSpec");
-  }
-  validate_config("scenario " + id_of(a), ".", &spec);
-  return spec;
-}
-
 struct Lane {
   explicit Lane(const dds::LaneAssignment& a)
       : id(id_of(a)),
         attempt(a.attempt()),
-        scenario(load_scenario_spec(spec_of(a), "scenario " + id)),
+        scenario(load_scenario_spec(scenario_of(a), "scenario " + id)),
         sim(make_simulation(scenario)) {
     begin(sim, {});
   }
