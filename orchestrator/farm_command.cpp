@@ -6,9 +6,9 @@
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <set>
 #include <sstream>
 
 #include <google/protobuf/descriptor.h>
@@ -134,10 +134,6 @@ bool file_exists(const std::string& path) {
 
 std::string scenario_dir(const std::string& out_dir, const FarmScenario& s) { return join_path(out_dir, s.label); }
 
-std::string absolute(const std::string& path) {
-  return std::filesystem::absolute(path).lexically_normal().string();
-}
-
 }  // namespace
 
 FarmTable::FarmTable(const Farm& farm, std::string path) : farm_(farm), path_(std::move(path)), header_(header_of(farm)) {}
@@ -217,7 +213,7 @@ FarmOutcome run_farm_request(const FarmRequest& request) {
     }
     return {};
   }
-  const std::string out_dir = absolute(request.out_dir.empty() ? farm.spec.output_directory() : request.out_dir);
+  const std::string out_dir = absolute_normal_path(request.out_dir.empty() ? farm.spec.output_directory() : request.out_dir);
   make_directories(out_dir);
   FarmTable table(farm, join_path(out_dir, farm.spec.name() + ".csv"));
   if (file_exists(table.path()) && !request.resume && !request.fresh) {
@@ -239,7 +235,7 @@ FarmOutcome run_farm_request(const FarmRequest& request) {
       write_file_atomically(join_path(dir, "scenario.pbtxt"), text);
     }
     // The DDS key: short and unique in the farm.
-    jobs.push_back(FarmJob{"s" + std::to_string(s.index + 1), s.label, &s.spec, dir, s.steps});
+    jobs.push_back(FarmJob{"s" + std::to_string(s.index + 1), &s.spec, dir, s.steps});
     job_scenario.push_back(s.index);
   }
 
@@ -260,17 +256,17 @@ FarmOutcome run_farm_request(const FarmRequest& request) {
                           : std::min<uint32_t>(kMaxLanes, static_cast<uint32_t>((jobs.size() + request.workers - 1) /
                                                                                  std::max(request.workers, 1)));
     std::vector<ChildSpec> children = {{"logger", {"logger"}}};
-    std::map<std::string, std::string> child_of_worker;
+    std::set<std::string> local_workers;
     for (int w = 0; w < request.workers; ++w) {
       const std::string name = "farm" + std::to_string(::getpid()) + "-w" + std::to_string(w + 1);
       children.push_back({name, {"worker", "--name", name, "--lanes", std::to_string(std::max<uint32_t>(lanes, 1))}});
-      child_of_worker[name] = name;
+      local_workers.insert(name);
     }
     // The logger always runs here, where the results are written.
     ServiceProcesses processes(o.domain_id, o.group, children);
     o.logger_lost = [&] { return processes.lost("logger"); };
     o.local_worker_lost = [&](const std::string& worker) {
-      return child_of_worker.count(worker) ? processes.lost(worker) : std::string();
+      return local_workers.count(worker) ? processes.lost(worker) : std::string();
     };
     o.on_result = [&](size_t job, const FarmResult& r) {
       table.record(job_scenario[job], r);

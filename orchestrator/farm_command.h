@@ -24,9 +24,9 @@ class FarmTable {
   bool finished(size_t index) const { return rows_.count(index) > 0; }
   void record(size_t index, const FarmResult& result);
   const std::string& path() const { return path_; }
-  static std::string header_of(const Farm& farm);
 
  private:
+  static std::string header_of(const Farm& farm);
   void write() const;
   const Farm& farm_;
   std::string path_;

@@ -17,7 +17,6 @@ namespace phevsim {
 
 struct FarmJob {
   std::string id;                      // DDS key, unique in the farm, <= 63 characters
-  std::string label;                   // for messages
   const config::ScenarioSpec* spec;    // validated, files absolute; outlives the run
   std::string output_dir;              // absolute
   uint64_t steps = 0;

@@ -61,8 +61,6 @@ const char* reproduce_usage() {
          "python3 / matplotlib missing, 4 the farm or the report could not run\n";
 }
 
-std::string absolute(const std::string& path) { return std::filesystem::absolute(path).lexically_normal().string(); }
-
 bool ends_with(const std::string& text, const std::string& tail) {
   return text.size() >= tail.size() && text.compare(text.size() - tail.size(), tail.size(), tail) == 0;
 }
@@ -124,12 +122,12 @@ ReproduceOutcome run_reproduce(const ReproduceRequest& request) {
                                         " is missing (data root: $PHEVSIM_DATA_DIR, else the source tree)");
   }
   ReproduceOutcome outcome;
-  const std::string committed = absolute(join_path(root, kCommittedReport));
+  const std::string committed = absolute_normal_path(join_path(root, kCommittedReport));
   if (!request.report_path.empty()) {
     if (!ends_with(request.report_path, kReportExtension)) {
       throw Error(ErrorCode::kConfig, "reproduce: --report '" + request.report_path + "': a .md file is expected");
     }
-    outcome.report_path = absolute(request.report_path);
+    outcome.report_path = absolute_normal_path(request.report_path);
     if (request.reduced && outcome.report_path == committed) {
       throw Error(ErrorCode::kConfig, "reproduce: --reduced may not write the committed report " + committed +
                                           " (it is the full run's)");
@@ -142,7 +140,7 @@ ReproduceOutcome run_reproduce(const ReproduceRequest& request) {
   if (farm.spec.group_size() == 0) {
     throw Error(ErrorCode::kConfig, farm_path + ": the paper farm needs one group per experiment");
   }
-  const std::string farm_dir = absolute(request.out_dir.empty() ? farm.spec.output_directory() : request.out_dir);
+  const std::string farm_dir = absolute_normal_path(request.out_dir.empty() ? farm.spec.output_directory() : request.out_dir);
   FarmRequest run;
   run.farm_path = farm_path;
   run.out_dir = farm_dir;

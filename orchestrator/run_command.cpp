@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <iostream>
 
 #include "orchestrator/config_loader.h"
@@ -58,6 +59,10 @@ void make_directories(const std::string& path) {
       throw Error(ErrorCode::kIo, partial + ": cannot create folder: " + std::strerror(errno));
     }
   }
+}
+
+std::string absolute_normal_path(const std::string& path) {
+  return std::filesystem::absolute(path).lexically_normal().string();
 }
 
 results::RunSummary run_scenario(const RunRequest& request) {

@@ -31,5 +31,7 @@ const char* run_usage();
 
 // Creates a folder and its parents; throws Error(kIo).
 void make_directories(const std::string& path);
+// `path` made absolute against the working directory and normalised ("a/./b/.." -> "a").
+std::string absolute_normal_path(const std::string& path);
 
 }  // namespace phevsim
