@@ -9,6 +9,14 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 add_compile_options(-Wall -Wextra -Wno-unused-parameter)
 
+# The layers (docs/architecture.md), each a target with a phevsim:: alias; a target
+# links only the layers below it:
+#   common < plant < controller (< forecaster_training) < sim < services < orchestration
+#   < studies < cli (the `phevsim` program)
+# Without DDS (PHEVSIM_WITH_DDS=OFF) only common .. sim are built: the model, the
+# managers and the in-process runner need no Fast DDS.
+option(PHEVSIM_WITH_DDS "Build the DDS services, orchestration and the phevsim program" ON)
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(Protobuf REQUIRED)
 find_package(spdlog REQUIRED)
@@ -16,18 +24,22 @@ find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FUZZYLITE REQUIRED IMPORTED_TARGET GLOBAL fuzzylite)
 find_package(Torch REQUIRED)
-find_package(fastcdr REQUIRED)
-find_package(fastrtps REQUIRED)
+if(PHEVSIM_WITH_DDS)
+  find_package(fastcdr REQUIRED)
+  find_package(fastrtps REQUIRED)
+endif()
 
 # Run-time data (cycles, maps, vehicles, scenarios) is read from the source tree
-# unless PHEVSIM_DATA_DIR points elsewhere.
+# unless PHEVSIM_DATA_DIR points elsewhere (plant/common/data_root.h).
 set(PHEVSIM_SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
 
 add_subdirectory(idl)
 add_subdirectory(plant)
 add_subdirectory(controller)
 add_subdirectory(orchestrator)
-add_subdirectory(services)
+if(PHEVSIM_WITH_DDS)
+  add_subdirectory(services)
+endif()
 
 include(CTest)
 if(BUILD_TESTING)

@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "controllers.pb.h"
-#include "plant/error.h"
+#include "plant/common/error.h"
 
 namespace phevsim {
 namespace {

@@ -7,8 +7,8 @@
 #include <cstdio>
 
 #include "controller/energy_manager.h"
-#include "plant/error.h"
-#include "plant/units.h"
+#include "plant/common/error.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {

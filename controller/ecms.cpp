@@ -3,12 +3,11 @@
 #include <algorithm>
 #include <limits>
 
+#include "plant/common/units.h"
+
 namespace phevsim {
 namespace {
-constexpr double kNsPerS = 1e9;
 constexpr double kPercent = 100;
-// Step assumed at k = 0, where the Measurement cannot tell it (time 0 / step 0), s.
-constexpr double kFirstStep_s = 0.1;
 }  // namespace
 
 EcmsManager::EcmsManager(const EcmsParams& params, const VehicleParams& vehicle)
@@ -29,7 +28,7 @@ void EcmsManager::reset(const TripInfo& trip) {
   trip_distance_m_ = trip.distance_m;
   started_ = false;
   initial_soc_pct_ = 0;
-  previous_time_ns_ = 0;
+  dt_s_ = static_cast<double>(trip.step_ns) * units::kSecondsPerNanosecond;
   s_ = params_.initial_equivalence_factor;
 }
 
@@ -73,14 +72,11 @@ Command EcmsManager::update(const Measurement& m) {
     initial_soc_pct_ = m.soc_pct;
     started_ = true;
   }
-  const double dt_s =
-      m.step > 0 ? static_cast<double>(m.time_ns) / static_cast<double>(m.step) / kNsPerS : kFirstStep_s;
   const double progress = trip_distance_m_ > 0 ? std::clamp(m.distance_m / trip_distance_m_, 0.0, 1.0) : 1.0;
   const double soc_ref_pct = initial_soc_pct_ + (params_.final_soc_target_pct - initial_soc_pct_) * progress;
   s_ = std::max(0.0,
                 params_.initial_equivalence_factor + params_.soc_feedback_gain * (soc_ref_pct - m.soc_pct) / kPercent);
-  previous_time_ns_ = m.time_ns;
-  return best_command(m, s_, dt_s);
+  return best_command(m, s_, dt_s_);
 }
 
 }  // namespace phevsim

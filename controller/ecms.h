@@ -32,6 +32,7 @@ class EcmsManager final : public EnergyManager {
   // `vehicle` outlives the manager. Builds the candidate grid (allocates).
   EcmsManager(const EcmsParams& params, const VehicleParams& vehicle);
   const char* name() const override { return "ecms"; }
+  // Takes the step length from trip.step_ns (which must be > 0).
   void reset(const TripInfo& trip) override;
   Command update(const Measurement& m) override;
 
@@ -51,7 +52,7 @@ class EcmsManager final : public EnergyManager {
   double trip_distance_m_ = 0;
   double initial_soc_pct_ = 0;
   bool started_ = false;
-  uint64_t previous_time_ns_ = 0;
+  double dt_s_ = 0;  // TripInfo::step_ns
   double s_ = 0;
   bool engine_on_ = false;
 };

@@ -8,9 +8,9 @@
 #include "controller/ev_only.h"
 #include "controller/fuzzy_ml.h"
 #include "controller/soc_predictor.h"
-#include "plant/error.h"
+#include "plant/common/error.h"
 #include "scenario.pb.h"
-#include "plant/units.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {

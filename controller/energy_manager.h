@@ -1,4 +1,4 @@
-// The energy-management interface (DESIGN §4): each step the manager turns the
+// The energy-management interface (docs/architecture.md §4): each step the manager turns the
 // plant's Measurement(k) into the Command(k) that the plant applies over k -> k+1.
 //
 // Lifecycle: construct (parameters, the vehicle's params by reference: they outlive
@@ -17,6 +17,9 @@ namespace config {
 class ControllerSpec;
 }
 
+// The scenario's default step (idl/scenario.proto step_ns), ns.
+constexpr uint64_t kDefaultStep_ns = 100000000;
+
 // What is known about the trip before it starts.
 struct TripInfo {
   double distance_m = 0;  // declared or navigated trip length
@@ -28,6 +31,7 @@ struct TripInfo {
   double payload_kg = 0;
   double ambient_temperature_C = 25;
   double initial_battery_temperature_C = 25;
+  uint64_t step_ns = kDefaultStep_ns;  // the step every update() is for: the scenario's step_ns
 };
 
 class EnergyManager {

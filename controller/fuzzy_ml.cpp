@@ -6,8 +6,8 @@
 #include <cmath>
 #include <fstream>
 
-#include "plant/data_root.h"
-#include "plant/error.h"
+#include "plant/common/data_root.h"
+#include "plant/common/error.h"
 
 namespace phevsim {
 namespace {

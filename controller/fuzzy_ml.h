@@ -28,7 +28,7 @@ class Term;
 
 namespace phevsim {
 
-// The shipped rule file, relative to the data root (plant/data_root.h).
+// The shipped rule file, relative to the data root (plant/common/data_root.h).
 constexpr const char* kDefaultFuzzyRulesPath = "controller/data/fuzzy_mode.fll";
 std::string default_fuzzy_rules_path();
 

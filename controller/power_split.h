@@ -1,4 +1,4 @@
-// The power split inside a mode (DESIGN §4): once a manager has chosen the operating
+// The power split inside a mode (docs/architecture.md §4): once a manager has chosen the operating
 // mode, the engine set-points that realise it, and the quasi-static evaluation of a
 // command with the plant's own model (plan_powertrain() in plant/vehicle.h: engine map,
 // machine loss maps, the motors' torque sharing, the battery-limit cuts), so that a
@@ -10,7 +10,7 @@
 
 #include <vector>
 
-#include "plant/table.h"
+#include "plant/common/table.h"
 #include "plant/vehicle.h"
 
 namespace phevsim {

@@ -11,8 +11,8 @@
 
 #include <torch/torch.h>
 
-#include "plant/data_root.h"
-#include "plant/error.h"
+#include "plant/common/data_root.h"
+#include "plant/common/error.h"
 
 namespace phevsim {
 namespace {

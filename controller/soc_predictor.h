@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "plant/drive_cycle.h"
+#include "plant/cycles/drive_cycle.h"
 
 namespace phevsim {
 
@@ -73,7 +73,7 @@ class RouteFeatureIndex {
 
 // Version of the model file layout written by `phevsim predictor train`.
 constexpr int64_t kSocPredictorFormatVersion = 1;
-// The shipped model, relative to the data root (plant/data_root.h).
+// The shipped model, relative to the data root (plant/common/data_root.h).
 constexpr const char* kDefaultSocPredictorPath = "controller/data/soc_predictor.pt";
 // join_path(data_root(), kDefaultSocPredictorPath).
 std::string default_soc_predictor_path();

@@ -9,9 +9,9 @@
 #include <utility>
 #include <vector>
 
-#include "plant/csv.h"
-#include "plant/data_root.h"
-#include "plant/error.h"
+#include "plant/common/csv.h"
+#include "plant/common/data_root.h"
+#include "plant/common/error.h"
 #include "vehicle.pb.h"
 
 namespace phevsim {

@@ -8,7 +8,7 @@
 #include <array>
 #include <string>
 
-#include "plant/table.h"
+#include "plant/common/table.h"
 
 namespace phevsim {
 namespace config {

@@ -4,11 +4,11 @@
 #include <cmath>
 #include <vector>
 
-#include "plant/csv.h"
-#include "plant/data_root.h"
-#include "plant/error.h"
+#include "plant/common/csv.h"
+#include "plant/common/data_root.h"
+#include "plant/common/error.h"
 #include "vehicle.pb.h"
-#include "plant/units.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {

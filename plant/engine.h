@@ -4,7 +4,7 @@
 
 #include <string>
 
-#include "plant/table.h"
+#include "plant/common/table.h"
 
 namespace phevsim {
 namespace config {

@@ -3,10 +3,10 @@
 #include <algorithm>
 #include <cmath>
 
-#include "plant/data_root.h"
+#include "plant/common/data_root.h"
 #include "scenario.pb.h"
 #include "vehicle.pb.h"
-#include "plant/units.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {
@@ -225,7 +225,7 @@ PowertrainPlan plan_powertrain(const VehicleParams& p, double mean_speed_mps, do
 }
 
 Measurement measure(const VehicleParams& p, const VehicleState& s, const SampledCycle& cycle, uint64_t k) {
-  const double dt_s = static_cast<double>(cycle.step_ns) * 1e-9;
+  const double dt_s = static_cast<double>(cycle.step_ns) * units::kSecondsPerNanosecond;
   const uint64_t next = std::min<uint64_t>(k + 1, cycle.steps);
   Measurement m;
   m.step = k;
@@ -260,7 +260,9 @@ Measurement measure(const VehicleParams& p, const VehicleState& s, const Sampled
   return m;
 }
 
-StepRecord advance(const VehicleParams& p, VehicleState& s, const Measurement& m, const Command& c, double dt_s) {
+StepRecord advance(const VehicleParams& p, VehicleState& s, const SampledCycle& cycle, const Measurement& m,
+                   const Command& c) {
+  const double dt_s = static_cast<double>(cycle.step_ns) * units::kSecondsPerNanosecond;
   StepRecord r;
   const double v0 = s.speed_mps;
   const double demand_N = m.wheel_force_demand_N;

@@ -1,11 +1,12 @@
-// The whole vehicle as one discrete-time system (DESIGN §3 rule 1).
+// The whole vehicle as one discrete-time system (docs/architecture.md rule 1).
 //
 // Contract of a step k -> k+1 (lock-step, fixed dt):
 //   1. measure(params, state, cycle, k)  -> Measurement(k): sensors and the driver's
 //      wheel-force demand for the coming step. Pure function of the state.
 //   2. the energy manager turns Measurement(k) into Command(k) (controller/).
-//   3. advance(params, state, measurement, command, dt) applies Command(k) within
+//   3. advance(params, state, cycle, measurement, command) applies Command(k) within
 //      every physical limit, integrates to k+1 and returns what was delivered.
+// The step length has one source: the sampled cycle's step_ns, which both read.
 // Both are const in the parameters, allocate nothing and do no I/O.
 #pragma once
 
@@ -13,7 +14,7 @@
 #include <string>
 
 #include "plant/battery.h"
-#include "plant/drive_cycle.h"
+#include "plant/cycles/drive_cycle.h"
 #include "plant/electric_machine.h"
 #include "plant/engine.h"
 #include "plant/road_load.h"
@@ -178,7 +179,9 @@ PowertrainPlan plan_powertrain(const VehicleParams& p, double mean_speed_mps, do
                                double wheel_power_demand_W, const Command& c, double max_discharge_W,
                                double max_charge_W);
 
-StepRecord advance(const VehicleParams& p, VehicleState& s, const Measurement& m, const Command& c, double dt_s);
+// Step k -> k+1 of `cycle` (the one that gave `m`; its step_ns is the step length).
+StepRecord advance(const VehicleParams& p, VehicleState& s, const SampledCycle& cycle, const Measurement& m,
+                   const Command& c);
 
 // Engine speed when clutched to the front wheels at a road speed.
 inline double clutched_engine_speed_radps(const VehicleParams& p, double speed_mps) {

@@ -3,8 +3,8 @@
 #include <algorithm>
 #include <cmath>
 
-#include "orchestrator/config_loader.h"
-#include "plant/error.h"
+#include "orchestrator/core/config_loader.h"
+#include "plant/common/error.h"
 
 namespace phevsim::services {
 namespace {

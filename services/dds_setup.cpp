@@ -13,7 +13,7 @@
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 
-#include "plant/error.h"
+#include "plant/common/error.h"
 
 namespace phevsim::services {
 namespace edds = eprosima::fastdds::dds;
@@ -165,7 +165,7 @@ template <typename Qos>
 void common_qos(Qos& qos, TopicKind kind) {
   qos.reliability().kind = edds::RELIABLE_RELIABILITY_QOS;
   qos.reliability().max_blocking_time = from_ms(static_cast<int64_t>(kBlockingTimeLimit_s) * 1000);
-  qos.data_sharing().off();  // keyed types skip it anyway (DESIGN §6)
+  qos.data_sharing().off();  // keyed types skip it anyway (docs/architecture.md §6)
   switch (kind) {
     case TopicKind::kStep:
       qos.durability().kind = edds::VOLATILE_DURABILITY_QOS;

@@ -1,4 +1,4 @@
-// The one place where phevsim sets up DDS (DESIGN §6): participants, QoS, topic
+// The one place where phevsim sets up DDS (docs/architecture.md §6): participants, QoS, topic
 // names, domain and partition. Every service, the orchestrator, the benchmarks and
 // the tests build their entities through these functions, so the contract written
 // in docs/dds-interface.md is the code below.
@@ -67,7 +67,7 @@ constexpr const char* kLoggerProgress = "phevsim/logger_progress";
 }  // namespace topic
 
 // Sizes of the QoS. max_instances must be sized: Fast DDS' default of 10 keyed
-// instances makes writers block silently (DESIGN §6).
+// instances makes writers block silently (docs/architecture.md §6).
 constexpr int32_t kMaxScenarios = 1024;         // keyed instances per topic
 constexpr int32_t kStepDepth = 8;               // lock-step topics: at most 1-2 samples per scenario in flight
 constexpr int32_t kStateDepth = 8;              // control / status / summary (transient local)

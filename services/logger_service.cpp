@@ -1,4 +1,4 @@
-// `phevsim logger`: the observer (DESIGN §3 rule 6). For every scenario it hosts it
+// `phevsim logger`: the observer (docs/architecture.md rule 6). For every scenario it hosts it
 // feeds each step, in step order, to the same SummaryBuilder and TraceWriter as the
 // in-process runner, writes trace.csv and summary.json atomically after the last
 // step, and publishes the ScenarioSummary the orchestrator (or farm) waits for.
@@ -10,14 +10,14 @@
 
 #include <spdlog/spdlog.h>
 
-#include "orchestrator/config_loader.h"
-#include "orchestrator/run_command.h"
-#include "orchestrator/runner.h"
-#include "orchestrator/summary.h"
-#include "orchestrator/trace_writer.h"
+#include "orchestrator/core/config_loader.h"
+#include "orchestrator/core/run_output.h"
+#include "orchestrator/core/runner.h"
+#include "orchestrator/core/summary.h"
+#include "orchestrator/core/trace_writer.h"
 #include "phevsim_ddsPubSubTypes.h"
-#include "plant/data_root.h"
-#include "plant/error.h"
+#include "plant/common/data_root.h"
+#include "plant/common/error.h"
 #include "scenario.pb.h"
 #include "services/convert.h"
 #include "services/service_common.h"
@@ -254,9 +254,7 @@ class LoggerService {
     try {
       const results::RunSummary result = h.summary.finish(h.params, h.final_state);
       if (h.write_files) {
-        make_directories(h.output_dir);
-        if (h.trace_on) write_file_atomically(join_path(h.output_dir, "trace.csv"), h.trace.csv());
-        write_file_atomically(join_path(h.output_dir, "summary.json"), summary_to_json(result));
+        write_run_output(h.output_dir, h.trace_on ? &h.trace : nullptr, result);
       }
       spdlog::info("{}: {} steps logged{}", id, h.next_k, h.write_files ? ", files in " + h.output_dir : "");
       publish_summary(id, h.next_k, &result, "", h.write_files ? h.output_dir : "");

@@ -18,8 +18,8 @@
 #include <vector>
 
 #include "phevsim_ddsPubSubTypes.h"
-#include "plant/error.h"
-#include "plant/units.h"
+#include "plant/common/error.h"
+#include "plant/common/units.h"
 #include "plant/vehicle.h"
 #include "results.pb.h"
 #include "services/convert.h"

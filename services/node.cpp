@@ -1,6 +1,6 @@
 #include "services/node.h"
 
-#include "plant/error.h"
+#include "plant/common/error.h"
 
 namespace phevsim::services {
 namespace edds = eprosima::fastdds::dds;

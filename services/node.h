@@ -1,5 +1,5 @@
 // A DDS node: one participant, its publisher / subscriber (partition = group), and
-// typed readers and writers whose listeners only hand data over (DESIGN §3 rule 2):
+// typed readers and writers whose listeners only hand data over (docs/architecture.md rule 2):
 // a reader's listener copies each sample into the reader's queue and wakes the
 // node's owner thread through the Inbox; the owner drains the queues and computes.
 #pragma once

@@ -9,10 +9,10 @@
 
 #include <spdlog/spdlog.h>
 
-#include "orchestrator/config_loader.h"
-#include "orchestrator/runner.h"
+#include "orchestrator/core/config_loader.h"
+#include "orchestrator/core/runner.h"
 #include "phevsim_ddsPubSubTypes.h"
-#include "plant/error.h"
+#include "plant/common/error.h"
 #include "services/convert.h"
 #include "services/service_common.h"
 
@@ -161,8 +161,7 @@ class PlantService {
     if (!h.have_tick || !h.have_command) return;
     const uint64_t k = h.next_k;
     const uint64_t step_ns = h.scenario.sampled.step_ns;
-    const double dt_s = static_cast<double>(step_ns) * 1e-9;
-    const StepRecord r = advance(h.sim.params, h.sim.state, h.measurement, h.command, dt_s);
+    const StepRecord r = advance(h.sim.params, h.sim.state, h.scenario.sampled, h.measurement, h.command);
     ++h.next_k;
     h.have_tick = h.have_command = h.measured = false;
     // The next measurement first: it starts the controller's work for k+1 while the

@@ -7,7 +7,7 @@
 
 #include <spdlog/spdlog.h>
 
-#include "plant/error.h"
+#include "plant/common/error.h"
 
 namespace phevsim::services {
 namespace {

@@ -1,4 +1,4 @@
-// Fast DDS shared-memory files in /dev/shm (DESIGN §6: a killed process leaves its
+// Fast DDS shared-memory files in /dev/shm (docs/architecture.md §6: a killed process leaves its
 // `fastrtps_*` segments behind; Fast DDS installs no signal handler). The same rule
 // as `fastdds shm clean`: a segment or port whose lock file no live process holds
 // is a zombie and may be removed.

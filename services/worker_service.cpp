@@ -15,10 +15,10 @@
 
 #include <spdlog/spdlog.h>
 
-#include "orchestrator/config_loader.h"
-#include "orchestrator/runner.h"
+#include "orchestrator/core/config_loader.h"
+#include "orchestrator/core/runner.h"
 #include "phevsim_ddsPubSubTypes.h"
-#include "plant/error.h"
+#include "plant/common/error.h"
 #include "scenario.pb.h"
 #include "services/convert.h"
 #include "services/service_common.h"

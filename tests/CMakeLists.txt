@@ -2,25 +2,38 @@ find_package(GTest REQUIRED)
 find_package(benchmark REQUIRED)
 include(GoogleTest)
 
-# One executable per test file, linked to the library of the folder it mirrors:
-# tests/plant/battery_test.cpp -> plant_battery_test, linked to phevsim_plant.
-set(LIB_plant phevsim_plant)
-set(LIB_controller phevsim_controller)
-set(LIB_orchestrator phevsim_orchestrator)
-set(LIB_services phevsim_services)
-foreach(area plant controller orchestrator services)
+# One executable per test file, linked to the library of the layer it mirrors:
+# tests/plant/battery_test.cpp -> plant_battery_test, linked to phevsim::plant;
+# tests/orchestrator/core/runner_test.cpp -> orchestrator_core_runner_test, to phevsim::sim.
+set(TEST_AREAS plant plant/common plant/cycles controller orchestrator/core)
+set(LIB_plant phevsim::plant)
+set(LIB_plant/common phevsim::common)
+set(LIB_plant/cycles phevsim::plant)
+set(LIB_controller phevsim::controller phevsim::forecaster_training)
+set(LIB_orchestrator/core phevsim::sim)
+if(PHEVSIM_WITH_DDS)
+  list(APPEND TEST_AREAS services orchestrator/dds orchestrator/studies orchestrator/cli)
+  set(LIB_services phevsim::services)
+  set(LIB_orchestrator/dds phevsim::orchestration)
+  set(LIB_orchestrator/studies phevsim::studies)
+  set(LIB_orchestrator/cli phevsim::cli)
+endif()
+foreach(area ${TEST_AREAS})
   file(GLOB AREA_TESTS CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/${area}/*_test.cpp)
+  string(REPLACE "/" "_" prefix ${area})
   foreach(test_source ${AREA_TESTS})
     get_filename_component(test_name ${test_source} NAME_WE)
-    set(target ${area}_${test_name})
+    set(target ${prefix}_${test_name})
     add_executable(${target} ${test_source})
     target_link_libraries(${target} PRIVATE ${LIB_${area}} GTest::gtest_main GTest::gmock)
     target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-    target_compile_definitions(${target} PRIVATE PHEVSIM_SOURCE_DIR="${PHEVSIM_SOURCE_DIR}"
-                                                 PHEVSIM_BINARY="$<TARGET_FILE:phevsim>")
-    add_dependencies(${target} phevsim)
+    target_compile_definitions(${target} PRIVATE PHEVSIM_SOURCE_DIR="${PHEVSIM_SOURCE_DIR}")
+    if(PHEVSIM_WITH_DDS)
+      target_compile_definitions(${target} PRIVATE PHEVSIM_BINARY="$<TARGET_FILE:phevsim>")
+      add_dependencies(${target} phevsim)
+    endif()
     set(extra_properties)
-    if(target MATCHES "^services_(load|dds_run|foreign_subscriber|farm|netns|reproduce)_test$")
+    if(target MATCHES "^(orchestrator_dds_(load|dds_run|farm|netns)|services_foreign_subscriber|orchestrator_studies_reproduce)_test$")
       # Multi-process DDS runs (up to a dozen processes on a 2-core machine): one at a
       # time, so that the stop-time bound of the fault tests (2 s) measures the system,
       # not the contention of other tests.
@@ -29,6 +42,10 @@ foreach(area plant controller orchestrator services)
     gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 ${extra_properties})
   endforeach()
 endforeach()
+
+if(NOT PHEVSIM_WITH_DDS)
+  return()
+endif()
 
 # A foreign subscriber (tests/foreign/): written only from idl/phevsim_dds.idl and plain
 # Fast DDS, it links no phevsim library; its types are generated again for it.
@@ -57,7 +74,7 @@ endif()
 file(GLOB BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/bench/*.cpp)
 if(BENCH_SOURCES)
   add_executable(phevsim_bench ${BENCH_SOURCES})
-  target_link_libraries(phevsim_bench PRIVATE phevsim_orchestrator benchmark::benchmark)
+  target_link_libraries(phevsim_bench PRIVATE phevsim::cli benchmark::benchmark)
   target_compile_definitions(phevsim_bench PRIVATE PHEVSIM_SOURCE_DIR="${PHEVSIM_SOURCE_DIR}"
                                                  PHEVSIM_BINARY="$<TARGET_FILE:phevsim>")
   target_include_directories(phevsim_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})

@@ -10,7 +10,7 @@ PNG per paper figure (Figures 5-13).
     /usr/bin/python3 docs/reproduction/make_report.py --farm-dir DIR \
         --out docs/reproduction.md --figures docs/reproduction/ [--phevsim BINARY]
 
-Call Debian's /usr/bin/python3: python3-matplotlib installs for it (DESIGN section 7).
+Call Debian's /usr/bin/python3: python3-matplotlib installs for it (docs/architecture.md section 7).
 """
 
 import argparse
@@ -25,7 +25,7 @@ import matplotlib
 matplotlib.use("Agg")  # files only, no display
 import matplotlib.pyplot as plt  # noqa: E402
 
-# DESIGN section 5: electricity as gasoline at 8.9 kWh per litre (battery terminals).
+# docs/architecture.md section 5: electricity as gasoline at 8.9 kWh per litre (battery terminals).
 KWH_PER_LITRE = 8.9
 # The paper's pack and the share of it its range figure uses.
 PAPER_PACK_KWH = 20.0
@@ -243,7 +243,7 @@ def running_fc(trace):
     return t_out, fc
 
 
-# Gasoline density used by the summary (plant/units.h kGasolineDensity_kg_per_L) for
+# Gasoline density used by the summary (plant/common/units.h kGasolineDensity_kg_per_L) for
 # the running fuel figure of Figure 9 (b) only; the tables use the summaries.
 FUEL_DENSITY_G_PER_L = 745.0
 
@@ -366,7 +366,7 @@ class Report:
            "ΔSOC = initial − final SOC (> 0: discharged), the paper's sign.")
         md(f"- **Electricity** is counted at the **battery terminals**, net over the run (discharge − charge, "
            f"regeneration included), kWh/100 km; as gasoline it is that energy at **{KWH_PER_LITRE} kWh per litre** "
-           "(DESIGN §5): no charger, grid or power-plant efficiency. A trip that ends with more charge than it "
+           "(docs/architecture.md §5): no charger, grid or power-plant efficiency. A trip that ends with more charge than it "
            "started has a negative electricity figure.")
         md("- **FC_elect** = the electricity as gasoline-equivalent L/100 km (summary "
            "`electricity_gasoline_equivalent_L_per_100km`); **FC_total** = gasoline burnt + FC_elect "

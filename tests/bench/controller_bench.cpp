@@ -12,8 +12,8 @@
 #include <vector>
 
 #include "controller/fuzzy_ml.h"
-#include "orchestrator/config_loader.h"
-#include "orchestrator/runner.h"
+#include "orchestrator/core/config_loader.h"
+#include "orchestrator/core/runner.h"
 
 namespace {
 std::atomic<uint64_t> g_allocations{0};

@@ -2,7 +2,7 @@
 // three service processes, beside its ceiling measured in the same run: a bare Fast
 // DDS loop with the same processes, topics, QoS, hops and thread hand-over (the
 // services' Node) and no simulation. Compare only figures taken in the same run
-// (DESIGN §6: they move +/- 30 % between runs on these shared machines).
+// (docs/architecture.md §6: they move +/- 30 % between runs on these shared machines).
 //
 // The bare services are this binary started again with --bare-service=ROLE (caught
 // before main by a static initialiser, so Google Benchmark never sees it).
@@ -21,9 +21,9 @@
 #include <sys/prctl.h>
 #include <sys/wait.h>
 
-#include "orchestrator/config_loader.h"
-#include "orchestrator/dds_children.h"
-#include "orchestrator/dds_run.h"
+#include "orchestrator/core/config_loader.h"
+#include "orchestrator/dds/dds_children.h"
+#include "orchestrator/dds/dds_run.h"
 #include "phevsim_ddsPubSubTypes.h"
 #include "services/node.h"
 #include "services/service_common.h"

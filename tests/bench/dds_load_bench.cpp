@@ -2,7 +2,7 @@
 // one orchestrator run through one set of services (plant, controller, logger as
 // child processes), in scenario-steps per second for all of them together; and the
 // same with monitors (`phevsim monitor`) watching. Compare only figures taken in
-// the same run (DESIGN §6).
+// the same run (docs/architecture.md §6).
 #include <benchmark/benchmark.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -15,9 +15,9 @@
 #include <string>
 #include <vector>
 
-#include "orchestrator/config_loader.h"
-#include "orchestrator/dds_children.h"
-#include "orchestrator/dds_run.h"
+#include "orchestrator/core/config_loader.h"
+#include "orchestrator/dds/dds_children.h"
+#include "orchestrator/dds/dds_run.h"
 
 namespace phevsim {
 namespace {

@@ -6,7 +6,7 @@
 #include <string>
 
 #include "controller/soc_predictor.h"
-#include "plant/drive_cycle.h"
+#include "plant/cycles/drive_cycle.h"
 
 namespace phevsim {
 namespace {

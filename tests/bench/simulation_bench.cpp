@@ -4,9 +4,9 @@
 
 #include <string>
 
-#include "orchestrator/config_loader.h"
-#include "orchestrator/runner.h"
-#include "orchestrator/summary.h"
+#include "orchestrator/core/config_loader.h"
+#include "orchestrator/core/runner.h"
+#include "orchestrator/core/summary.h"
 
 namespace phevsim {
 namespace {

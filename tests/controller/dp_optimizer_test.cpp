@@ -9,7 +9,7 @@
 #include <gtest/gtest.h>
 
 #include "controller/dp_manager.h"
-#include "plant/error.h"
+#include "plant/common/error.h"
 #include "scenario.pb.h"
 #include "support/vehicle_files.h"
 
@@ -183,11 +183,10 @@ Replay replay(const Car& car, const DpManagerParams& params) {
   TripInfo trip;
   trip.route = &car.route;
   manager.reset(trip);
-  const double dt_s = car.route.step_ns * 1e-9;
   Replay r;
   for (uint64_t k = 0; k < car.route.steps; ++k) {
     const Measurement m = measure(car.params, state, car.route, k);
-    const StepRecord rec = advance(car.params, state, m, manager.update(m), dt_s);
+    const StepRecord rec = advance(car.params, state, car.route, m, manager.update(m));
     r.fuel_g += rec.fuel_g;
   }
   r.final_soc_pct = state.battery.soc_frac * 100;

@@ -5,7 +5,7 @@
 #include <fl/Headers.h>
 #include <gtest/gtest.h>
 
-#include "plant/error.h"
+#include "plant/common/error.h"
 #include "scenario.pb.h"
 #include "support/temp_dir.h"
 #include "support/vehicle_files.h"

@@ -13,6 +13,7 @@ namespace phevsim {
 namespace {
 
 constexpr double kDt_s = 0.1;
+const SampledCycle kClock = testing::step_clock(100000000);  // kDt_s
 constexpr double kKmh = 1 / 3.6;
 
 using Fixture = testing::VehicleAtRest;
@@ -55,7 +56,7 @@ TEST(PowerSplit, ParallelRespectsWotClutchSpeedAndBatteryLimits) {
           EXPECT_GE(c.engine_torque_Nm, 0.0);
           VehicleState s = f.state;
           s.speed_mps = speed * kKmh;
-          const StepRecord r = advance(f.params, s, m, c, kDt_s);
+          const StepRecord r = advance(f.params, s, kClock, m, c);
           EXPECT_EQ(r.mode, Mode::kParallel);
           EXPECT_LE(r.engine_torque_Nm, engine_max_torque_Nm(f.params.engine, r.engine_speed_radps) + 1e-6);
           EXPECT_LE(r.battery.terminal_power_W, m.max_discharge_power_W * (1 + 1e-6));
@@ -114,7 +115,7 @@ TEST(PowerSplit, SeriesMeetsTheBatteryTargetWithinLimits) {
         EXPECT_LE(c.engine_speed_radps, f.params.engine.max_speed_radps + 1e-9);
         VehicleState s = f.state;
         s.speed_mps = speed * kKmh;
-        const StepRecord r = advance(f.params, s, m, c, kDt_s);
+        const StepRecord r = advance(f.params, s, kClock, m, c);
         EXPECT_EQ(r.mode, Mode::kSeries);
         EXPECT_LE(r.battery.terminal_power_W, m.max_discharge_power_W * (1 + 1e-6));
         EXPECT_GE(r.battery.terminal_power_W, -m.max_charge_power_W * (1 + 1e-6));
@@ -145,7 +146,7 @@ TEST(PowerSplit, EvaluationAgreesWithThePlant) {
         VehicleState s = f.state;
         s.speed_mps = speed * kKmh;
         s.engine_on = true;  // no start fuel in the comparison
-        const StepRecord r = advance(f.params, s, m, c, kDt_s);
+        const StepRecord r = advance(f.params, s, kClock, m, c);
         EXPECT_EQ(e.mode, r.mode);
         EXPECT_NEAR(e.battery_power_W, r.battery.terminal_power_W, 0.02 * std::fabs(r.battery.terminal_power_W) + 300)
             << mode_name(c.mode) << " " << speed << " km/h " << power << " kW";
@@ -188,7 +189,7 @@ TEST(PowerSplit, DeliveredSplitIsWhatThePlantDelivers) {
         VehicleState s = f.state;
         s.speed_mps = speed * kKmh;
         s.engine_on = true;
-        const StepRecord r = advance(f.params, s, m, c, kDt_s);
+        const StepRecord r = advance(f.params, s, kClock, m, c);
         EXPECT_EQ(e.mode, r.mode);
         EXPECT_GE(e.battery_power_W, -m.max_charge_power_W * (1 + 1e-6)) << mode_name(c.mode) << speed << " " << power;
         EXPECT_NEAR(e.battery_power_W, r.battery.terminal_power_W, 0.02 * std::fabs(r.battery.terminal_power_W) + 300)
@@ -217,7 +218,7 @@ TEST(PowerSplit, DearerBatteryEnergyMeansLessBatteryUse) {
           VehicleState st = f.state;
           st.speed_mps = speed * kKmh;
           st.engine_on = true;
-          const StepRecord r = advance(f.params, st, m, c.command, kDt_s);
+          const StepRecord r = advance(f.params, st, kClock, m, c.command);
           EXPECT_LE(r.battery.terminal_power_W, m.max_discharge_power_W * (1 + 1e-6));
           EXPECT_GE(r.battery.terminal_power_W, -m.max_charge_power_W * (1 + 1e-6));
           EXPECT_GE(r.wheel_force_N - r.friction_brake_N, m.wheel_force_demand_N - 60.0);

@@ -1,6 +1,6 @@
 // The EV-mode SOC forecaster: route features against cycle statistics and brute force,
 // and the model file's error handling. Checks against the plant are in
-// tests/orchestrator/predictor_dataset_test.cpp.
+// tests/orchestrator/studies/predictor_dataset_test.cpp.
 #include "controller/soc_predictor.h"
 
 #include <algorithm>
@@ -10,7 +10,7 @@
 
 #include <gtest/gtest.h>
 
-#include "plant/error.h"
+#include "plant/common/error.h"
 #include "support/temp_dir.h"
 
 namespace phevsim {

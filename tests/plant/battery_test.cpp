@@ -11,8 +11,8 @@
 #include <string>
 #include <vector>
 
-#include "plant/csv.h"
-#include "plant/error.h"
+#include "plant/common/csv.h"
+#include "plant/common/error.h"
 #include "vehicle.pb.h"
 
 namespace phevsim {

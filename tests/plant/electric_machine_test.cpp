@@ -11,10 +11,10 @@
 #include <sstream>
 #include <string>
 
-#include "plant/error.h"
+#include "plant/common/error.h"
 #include "support/vehicle_files.h"
 #include "vehicle.pb.h"
-#include "plant/units.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {

@@ -12,10 +12,10 @@
 #include <string>
 
 #include "plant/electric_machine.h"
-#include "plant/error.h"
+#include "plant/common/error.h"
 #include "support/vehicle_files.h"
 #include "vehicle.pb.h"
-#include "plant/units.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {

@@ -14,7 +14,6 @@
 namespace phevsim {
 namespace {
 
-constexpr double kDt_s = 0.1;
 constexpr uint64_t kStep_ns = 100000000;
 
 struct Fixture {
@@ -54,7 +53,7 @@ TEST(Vehicle, CoastDownDecelerationMatchesTheCoefficients) {
   int checked = 0;
   while (s.speed_mps > 10 / 3.6) {
     const double v0 = s.speed_mps;
-    const StepRecord r = advance(f.params, s, coasting(f.params, s), Command{}, kDt_s);
+    const StepRecord r = advance(f.params, s, testing::step_clock(kStep_ns), coasting(f.params, s), Command{});
     const double expected = -(cd.f0_n() + cd.f1_n_per_mps() * v0 + cd.f2_n_per_mps2() * v0 * v0) /
                             f.params.equivalent_mass_kg;
     ASSERT_NEAR(r.acceleration_mps2, expected, 1e-3 * std::fabs(expected)) << "at " << v0 * 3.6 << " km/h";
@@ -90,7 +89,7 @@ TEST(Vehicle, AtConstantSpeedTractivePowerEqualsRoadLoad) {
     StepRecord r;
     for (uint64_t k = 0; k < cycle.steps; ++k) {
       const Measurement m = measure(f.params, s, cycle, k);
-      r = advance(f.params, s, m, Command{Mode::kEv, 0, 0}, kDt_s);
+      r = advance(f.params, s, cycle, m, Command{Mode::kEv, 0, 0});
     }
     const double v = kmh / 3.6;
     EXPECT_NEAR(r.speed_mps, v, 0.01) << kmh;
@@ -109,7 +108,7 @@ TEST(Vehicle, EachStepsEnergyBookkeepingCloses) {
     const Measurement m = measure(f.params, s, cycle, k);
     Command c{modes[(k / 200) % 4], 250.0, 60.0};
     if (c.mode == Mode::kParallel) c.engine_torque_Nm = 80.0;
-    const StepRecord r = advance(f.params, s, m, c, kDt_s);
+    const StepRecord r = advance(f.params, s, cycle, m, c);
     const double sources = r.fuel_energy_J + r.battery_chemical_J;
     const double sinks = r.engine_loss_J + r.generator_loss_J + r.motor_loss_J + r.gear_loss_J + r.battery_loss_J +
                          r.auxiliary_J + r.brake_loss_J + r.road_load_J + r.kinetic_change_J - r.unserved_battery_J;
@@ -128,7 +127,7 @@ TEST(Vehicle, ParallelBelowTheClutchSpeedIsDeliveredAsSeries) {
   VehicleState s = make_vehicle_state(f.params, f.scenario);
   const SampledCycle cycle = sample_cycle(constant_speed_cycle(50, 60, 1.0), kStep_ns);
   const Measurement m = measure(f.params, s, cycle, 0);
-  const StepRecord r = advance(f.params, s, m, Command{Mode::kParallel, 0, 50}, kDt_s);
+  const StepRecord r = advance(f.params, s, cycle, m, Command{Mode::kParallel, 0, 50});
   EXPECT_EQ(r.mode, Mode::kSeries);
   EXPECT_TRUE(r.engine_on);
   EXPECT_TRUE(r.engine_started);

@@ -9,8 +9,8 @@
 #include <gtest/gtest.h>
 
 #include "controller/energy_manager.h"
-#include "orchestrator/config_loader.h"
-#include "orchestrator/runner.h"
+#include "orchestrator/core/config_loader.h"
+#include "orchestrator/core/runner.h"
 #include "support/temp_dir.h"
 
 namespace phevsim::services {
@@ -30,14 +30,13 @@ TEST(Convert, StepContractSurvivesTheSamplesBitForBit) {
   const LoadedScenario s = scenario();
   Simulation sim = make_simulation(s);
   sim.manager->reset(sim.trip);
-  const double dt_s = static_cast<double>(s.sampled.step_ns) * 1e-9;
   dds::VehicleMeasurement ms;
   dds::ControlCommand cs;
   dds::StepDone ds;
   for (uint64_t k = 0; k < s.sampled.steps; ++k) {
     const Measurement m = measure(sim.params, sim.state, s.sampled, k);
     const Command c = sim.manager->update(m);
-    const StepRecord r = advance(sim.params, sim.state, m, c, dt_s);
+    const StepRecord r = advance(sim.params, sim.state, s.sampled, m, c);
     to_dds(m, ms);
     to_dds(c, k, cs);
     to_dds(k, (k + 1) * s.sampled.step_ns, c, r, sim.state.battery, ds);

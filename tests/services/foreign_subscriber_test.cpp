@@ -1,4 +1,4 @@
-// The public contract suffices (DESIGN §3 rule 7): tests/foreign/foreign_subscriber,
+// The public contract suffices (docs/architecture.md rule 7): tests/foreign/foreign_subscriber,
 // built from the IDL and plain Fast DDS only, watches a `phevsim run` over DDS and
 // finds in the measurement and command samples the values of the trace.csv the run
 // wrote (same speed and SOC at the same step, command mode = delivered mode).

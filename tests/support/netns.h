@@ -1,4 +1,4 @@
-// A private LAN of network namespaces for multi-host tests (DESIGN §6: no test sends
+// A private LAN of network namespaces for multi-host tests (docs/architecture.md §6: no test sends
 // DDS traffic to the machine's real interfaces). RAII: the constructor creates one
 // namespace per node and a bridge in a namespace of its own, with a veth pair from
 // each node to the bridge and an address 10.203.X.<n>/24 inside each node; the

@@ -6,9 +6,9 @@
 #include <functional>
 #include <string>
 
-#include "orchestrator/config_loader.h"
-#include "orchestrator/runner.h"
-#include "orchestrator/summary.h"
+#include "orchestrator/core/config_loader.h"
+#include "orchestrator/core/runner.h"
+#include "orchestrator/core/summary.h"
 #include "support/temp_dir.h"
 
 namespace phevsim::testing {

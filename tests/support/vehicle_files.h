@@ -14,6 +14,14 @@
 
 namespace phevsim::testing {
 
+// advance() takes the step length from the cycle that gave the measurement; a test
+// that makes its Measurement by hand steps on this cycle of no samples.
+inline SampledCycle step_clock(uint64_t step_ns) {
+  SampledCycle c;
+  c.step_ns = step_ns;
+  return c;
+}
+
 inline std::string vehicle_dir() { return source_path("plant/data/vehicles"); }
 
 inline config::VehicleSpec load_vehicle_spec(const std::string& file) {

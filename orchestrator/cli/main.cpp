@@ -1,0 +1,90 @@
+// phevsim: the command line.
+#include <cstdio>
+#include <cstdlib>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "orchestrator/cli/cycle_command.h"
+#include "orchestrator/cli/farm_command.h"
+#include "orchestrator/cli/predictor_command.h"
+#include "orchestrator/studies/rank.h"
+#include "orchestrator/studies/reproduce.h"
+#include "orchestrator/cli/run_command.h"
+#include "plant/common/error.h"
+#include "services/service_common.h"
+#include <spdlog/spdlog.h>
+
+namespace {
+
+const char* kUsage =
+    "usage: phevsim COMMAND [args]\n"
+    "\n"
+    "Simulation of a series-parallel plug-in hybrid (Mitsubishi Outlander PHEV class)\n"
+    "and its energy management.\n"
+    "\n"
+    "commands:\n"
+    "  run SCENARIO.pbtxt      run one scenario; writes trace.csv and summary.json\n"
+    "  plant                   DDS service: the vehicle of every scenario it is given\n"
+    "  controller              DDS service: the energy manager of every scenario\n"
+    "  logger                  DDS service: writes trace.csv and summary.json of every scenario\n"
+    "  farm FARM.pbtxt         run a sweep of scenarios on workers; one table of results\n"
+    "  worker                  DDS service: hosts many farm scenarios at once\n"
+    "  monitor                 live view of the scenarios running over DDS (read-only)\n"
+    "  cycle list              the drive cycles shipped with phevsim\n"
+    "  cycle stats CYCLE...    distance, times, speeds and stops of cycles (paper Table 2)\n"
+    "  predictor dataset|train the EV-mode SOC forecaster: training data, training\n"
+    "  rank CYCLE...           every controller against the dynamic-programming optimum\n"
+    "  reproduce               the paper's section 5 as a farm, and the report docs/reproduction.md\n"
+    "  help                    this text\n"
+    "\n"
+    "`phevsim COMMAND --help` describes each command. Run-time data (cycles, maps,\n"
+    "vehicles) is read from $PHEVSIM_DATA_DIR, else from the source tree.\n";
+
+// Leaves without static destructors: Fast DDS' teardown waits 1-2 s for its own
+// threads after every participant is already deleted (measured), which would be
+// paid by every DDS run and service stop. Output is flushed first.
+[[noreturn]] void leave(int status) {
+  std::cout.flush();
+  std::cerr.flush();
+  std::fflush(nullptr);
+  spdlog::shutdown();
+  std::_Exit(status);
+}
+
+int dispatch(const std::string& command, const std::vector<std::string>& rest) {
+  if (command == "run") return phevsim::run_command(rest);
+  if (command == "cycle") return phevsim::run_cycle_command(rest);
+  if (command == "plant") return phevsim::services::plant_main(rest);
+  if (command == "controller") return phevsim::services::controller_main(rest);
+  if (command == "logger") return phevsim::services::logger_main(rest);
+  if (command == "monitor") return phevsim::services::monitor_main(rest);
+  if (command == "worker") return phevsim::services::worker_main(rest);
+  if (command == "farm") return phevsim::farm_command(rest);
+  if (command == "rank") return phevsim::rank_command(rest);
+  if (command == "reproduce") return phevsim::reproduce_command(rest);
+  if (command == "predictor") return phevsim::run_predictor_command(rest);
+  std::cerr << "phevsim: unknown command '" << command << "'\n" << kUsage;
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::vector<std::string> args(argv + 1, argv + argc);
+  if (args.empty() || args[0] == "help" || args[0] == "--help" || args[0] == "-h") {
+    std::cout << kUsage;
+    return args.empty() ? 2 : 0;
+  }
+  const std::string command = args[0];
+  const std::vector<std::string> rest(args.begin() + 1, args.end());
+  try {
+    leave(dispatch(command, rest));
+  } catch (const phevsim::Error& e) {
+    std::cerr << "phevsim: error: " << e.what() << "\n";
+    leave(e.exit_status());
+  } catch (const std::exception& e) {
+    std::cerr << "phevsim: internal error: " << e.what() << "\n";
+    leave(70);
+  }
+}

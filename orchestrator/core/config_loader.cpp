@@ -1,0 +1,244 @@
+#include "orchestrator/core/config_loader.h"
+
+#include <sys/stat.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/io/tokenizer.h>
+#include <google/protobuf/text_format.h>
+
+#include "controller/energy_manager.h"
+#include "options.pb.h"
+#include "plant/common/data_root.h"
+#include "plant/common/error.h"
+#include "plant/common/files.h"
+
+namespace phevsim {
+namespace {
+
+namespace pb = google::protobuf;
+
+class Collector : public pb::io::ErrorCollector {
+ public:
+  explicit Collector(std::string path) : path_(std::move(path)) {}
+  void AddError(int line, int column, const std::string& message) override {
+    if (first_.empty()) first_ = path_ + ":" + std::to_string(line + 1) + ":" + std::to_string(column + 1) + ": " + message;
+  }
+  void AddWarning(int, int, const std::string&) override {}
+  const std::string& first() const { return first_; }
+
+ private:
+  std::string path_;
+  std::string first_;
+};
+
+std::string format_number(double v) {
+  std::ostringstream os;
+  os << v;
+  return os.str();
+}
+
+struct Validator {
+  std::string path;
+  std::string base_dir;
+
+  std::string where(const pb::TextFormat::ParseInfoTree* tree, const pb::FieldDescriptor* f, int index,
+                    int fallback_line) const {
+    int line = fallback_line;
+    if (tree) {
+      const auto loc = tree->GetLocation(f, index);
+      if (loc.line >= 0) line = loc.line + 1;
+    }
+    return path + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": ";
+  }
+
+  double numeric(const pb::Message& m, const pb::FieldDescriptor* f, int index) const {
+    const auto* r = m.GetReflection();
+    const bool rep = f->is_repeated();
+    switch (f->cpp_type()) {
+      case pb::FieldDescriptor::CPPTYPE_DOUBLE: return rep ? r->GetRepeatedDouble(m, f, index) : r->GetDouble(m, f);
+      case pb::FieldDescriptor::CPPTYPE_FLOAT: return rep ? r->GetRepeatedFloat(m, f, index) : r->GetFloat(m, f);
+      case pb::FieldDescriptor::CPPTYPE_INT32: return rep ? r->GetRepeatedInt32(m, f, index) : r->GetInt32(m, f);
+      case pb::FieldDescriptor::CPPTYPE_INT64: return static_cast<double>(rep ? r->GetRepeatedInt64(m, f, index) : r->GetInt64(m, f));
+      case pb::FieldDescriptor::CPPTYPE_UINT32: return rep ? r->GetRepeatedUInt32(m, f, index) : r->GetUInt32(m, f);
+      case pb::FieldDescriptor::CPPTYPE_UINT64: return static_cast<double>(rep ? r->GetRepeatedUInt64(m, f, index) : r->GetUInt64(m, f));
+      default: return 0;
+    }
+  }
+
+  void check(const pb::Message& m, const pb::TextFormat::ParseInfoTree* tree, const std::string& prefix,
+             int message_line) const {
+    const auto* d = m.GetDescriptor();
+    const auto* r = m.GetReflection();
+    for (int i = 0; i < d->field_count(); ++i) {
+      const auto* f = d->field(i);
+      const auto& opts = f->options();
+      const std::string name = prefix + f->name();
+      const int count = f->is_repeated() ? r->FieldSize(m, f) : (r->HasField(m, f) ? 1 : 0);
+      if (opts.GetExtension(config::required) && count == 0) {
+        throw Error(ErrorCode::kConfig, path + (message_line > 0 ? ":" + std::to_string(message_line) : "") +
+                                            ": missing required field '" + name + "'");
+      }
+      for (int k = 0; k < count; ++k) {
+        const std::string at = where(tree, f, f->is_repeated() ? k : -1, message_line);
+        if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
+          const auto& sub = f->is_repeated() ? r->GetRepeatedMessage(m, f, k) : r->GetMessage(m, f);
+          int sub_line = message_line;
+          if (tree) {
+            const auto loc = tree->GetLocation(f, f->is_repeated() ? k : -1);
+            if (loc.line >= 0) sub_line = loc.line + 1;
+          }
+          check(sub, tree ? tree->GetTreeForNested(f, f->is_repeated() ? k : -1) : nullptr, name + ".", sub_line);
+          continue;
+        }
+        if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_STRING) {
+          const std::string v = f->is_repeated() ? r->GetRepeatedString(m, f, k) : r->GetString(m, f);
+          if (opts.GetExtension(config::is_file) && !file_exists(join_path(base_dir, v))) {
+            throw Error(ErrorCode::kConfig, at + "field '" + name + "': file '" + v + "' not found (looked for " +
+                                                join_path(base_dir, v) + ")");
+          }
+          continue;
+        }
+        if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_BOOL || f->cpp_type() == pb::FieldDescriptor::CPPTYPE_ENUM) {
+          continue;
+        }
+        const double v = numeric(m, f, k);
+        const bool has_min = opts.HasExtension(config::min), has_max = opts.HasExtension(config::max);
+        const double lo = opts.GetExtension(config::min), hi = opts.GetExtension(config::max);
+        const bool exclusive = opts.GetExtension(config::min_exclusive);
+        const bool bad = !std::isfinite(v) || (has_min && (exclusive ? v <= lo : v < lo)) || (has_max && v > hi);
+        if (bad) {
+          std::string allowed = has_min ? (exclusive ? "(" : "[") + format_number(lo) : "(-inf";
+          allowed += ", " + (has_max ? format_number(hi) + "]" : std::string("inf)"));
+          throw Error(ErrorCode::kConfig, at + "field '" + name + "' = " + format_number(v) +
+                                              " is out of range; allowed " + allowed);
+        }
+      }
+    }
+  }
+};
+
+// Rewrites every (is_file) string field as an absolute path, so that what a message
+// names no longer depends on the folder of the file it was read from.
+void absolutize_files(pb::Message* m, const std::string& base_dir) {
+  const auto* d = m->GetDescriptor();
+  const auto* r = m->GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const auto* f = d->field(i);
+    if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
+      if (f->is_repeated()) {
+        for (int k = 0; k < r->FieldSize(*m, f); ++k) absolutize_files(r->MutableRepeatedMessage(m, f, k), base_dir);
+      } else if (r->HasField(*m, f)) {
+        absolutize_files(r->MutableMessage(m, f), base_dir);
+      }
+    } else if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_STRING && !f->is_repeated() &&
+               f->options().GetExtension(config::is_file) && r->HasField(*m, f)) {
+      const std::filesystem::path p = std::filesystem::absolute(join_path(base_dir, r->GetString(*m, f)));
+      r->SetString(m, f, p.lexically_normal().string());
+    }
+  }
+}
+
+}  // namespace
+
+std::string parent_dir(const std::string& path) {
+  const auto slash = path.find_last_of('/');
+  if (slash == std::string::npos) return ".";
+  if (slash == 0) return "/";
+  return path.substr(0, slash);
+}
+
+void load_config_file(const std::string& path, pb::Message* message) {
+  std::ifstream in(path);
+  if (!in) throw Error(ErrorCode::kConfig, path + ": cannot open file");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  Collector collector(path);
+  pb::TextFormat::Parser parser;
+  pb::TextFormat::ParseInfoTree tree;
+  parser.RecordErrorsTo(&collector);
+  parser.WriteLocationsTo(&tree);
+  if (!parser.ParseFromString(buffer.str(), message)) {
+    throw Error(ErrorCode::kConfig, collector.first().empty() ? path + ": cannot parse" : collector.first());
+  }
+  Validator{path, parent_dir(path)}.check(*message, &tree, "", 0);
+  absolutize_files(message, parent_dir(path));
+}
+
+DriveCycle resolve_cycle(const config::CycleSpec& spec, const std::string& base_dir) {
+  DriveCycle cycle;
+  switch (spec.source_case()) {
+    case config::CycleSpec::kLibrary: cycle = library_cycle(spec.library()); break;
+    case config::CycleSpec::kFile: cycle = load_cycle_csv(join_path(base_dir, spec.file())); break;
+    case config::CycleSpec::kConstantSpeed:
+      cycle = constant_speed_cycle(spec.constant_speed().speed_kmh(), spec.constant_speed().duration_s(),
+                                   spec.constant_speed().ramp_acceleration_mps2());
+      break;
+    default: throw Error(ErrorCode::kConfig, "cycle: one of library, file or constant_speed is required");
+  }
+  if (spec.repeat() > 1) cycle = repeat_cycle(cycle, static_cast<int>(spec.repeat()));
+  return cycle;
+}
+
+void validate_config(const std::string& where, const std::string& base_dir, pb::Message* message) {
+  Validator{where, base_dir}.check(*message, nullptr, "", 0);
+  absolutize_files(message, base_dir);
+}
+
+LoadedScenario load_scenario(const std::string& path) {
+  config::ScenarioSpec spec;
+  load_config_file(path, &spec);
+  return load_scenario_spec(std::move(spec), path);
+}
+
+LoadedScenario load_scenario_spec(config::ScenarioSpec spec, const std::string& where) {
+  LoadedScenario s;
+  s.path = where;
+  s.spec = std::move(spec);
+  const std::string& path = where;
+  const std::string dir = ".";  // every file field is absolute by now
+  const auto names = energy_manager_names();
+  bool known = false;
+  std::string valid;
+  for (const auto& n : names) {
+    known |= n == s.spec.controller().name();
+    valid += (valid.empty() ? "" : ", ") + n;
+  }
+  if (!known) {
+    throw Error(ErrorCode::kConfig, path + ": field 'controller.name': unknown controller '" +
+                                        s.spec.controller().name() + "' (valid: " + valid + ")");
+  }
+  s.vehicle_path = s.spec.vehicle_file();
+  load_config_file(s.vehicle_path, &s.vehicle);
+  const auto& b = s.vehicle.battery();
+  if (b.min_soc_pct() >= b.max_soc_pct()) {
+    throw Error(ErrorCode::kConfig, s.vehicle_path + ": field 'battery.min_soc_pct' must be below 'battery.max_soc_pct'");
+  }
+  auto* controller = s.spec.mutable_controller();
+  if (controller->name() == "fuzzy_ml" && !controller->fuzzy_ml().has_model_file() &&
+      s.vehicle.has_soc_forecaster_file()) {
+    controller->mutable_fuzzy_ml()->set_model_file(s.vehicle.soc_forecaster_file());
+  }
+  if (s.spec.charge_sustaining_test()) {
+    // Every manager aims to end where it started.
+    const double soc = s.spec.initial_soc_pct();
+    controller->mutable_cdcs()->set_sustain_soc_pct(soc);
+    controller->mutable_fuzzy_ml()->set_final_soc_target_pct(soc);
+    controller->mutable_ecms()->set_final_soc_target_pct(soc);
+    controller->mutable_dp()->set_final_soc_pct(soc);
+  }
+  try {
+    s.cycle = resolve_cycle(s.spec.cycle(), dir);
+  } catch (const Error& e) {
+    throw Error(e.code(), path + ": cycle: " + e.what());
+  }
+  s.sampled = sample_cycle(s.cycle, s.spec.step_ns());
+  if (s.sampled.steps == 0) throw Error(ErrorCode::kConfig, path + ": the cycle is shorter than one step");
+  return s;
+}
+
+}  // namespace phevsim

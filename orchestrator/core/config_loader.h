@@ -1,0 +1,50 @@
+// Loading configuration files (Protobuf text format) with validation done once, at
+// load (docs/architecture.md rule 4): syntax, unknown fields, required fields, ranges and
+// referenced files. Every error names file, line and field and throws Error(kConfig).
+#pragma once
+
+#include <string>
+
+#include <google/protobuf/message.h>
+
+#include "plant/cycles/drive_cycle.h"
+#include "plant/vehicle.h"
+#include "scenario.pb.h"
+#include "vehicle.pb.h"
+
+namespace phevsim {
+
+// Parses `path` into `message` and validates it against the schema's options
+// (phevsim.config.min / max / required / is_file; files relative to the file's folder).
+// Afterwards every (is_file) field holds an absolute path.
+void load_config_file(const std::string& path, google::protobuf::Message* message);
+
+// Validates a message built in memory (a farm's expanded scenario) the way
+// load_config_file validates a file: `where` names it in errors (no line numbers);
+// (is_file) fields are resolved against `base_dir` and made absolute.
+void validate_config(const std::string& where, const std::string& base_dir, google::protobuf::Message* message);
+
+// The folder of a path ("." for a bare file name).
+std::string parent_dir(const std::string& path);
+
+// A scenario with everything it names loaded and checked.
+struct LoadedScenario {
+  std::string path;
+  std::string vehicle_path;
+  config::ScenarioSpec spec;
+  config::VehicleSpec vehicle;
+  DriveCycle cycle;
+  SampledCycle sampled;
+};
+
+// Loads the scenario, its vehicle file and its cycle; checks the controller name and
+// cross-field rules (SOC window). Throws Error(kConfig / kInput).
+LoadedScenario load_scenario(const std::string& path);
+// The same for a scenario already parsed and validated (validate_config: every file
+// field absolute); `where` names it in errors.
+LoadedScenario load_scenario_spec(config::ScenarioSpec spec, const std::string& where);
+
+// The cycle a CycleSpec names (library, file relative to `base_dir`, constant speed).
+DriveCycle resolve_cycle(const config::CycleSpec& spec, const std::string& base_dir);
+
+}  // namespace phevsim

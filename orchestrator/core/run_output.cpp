@@ -1,0 +1,35 @@
+#include "orchestrator/core/run_output.h"
+
+#include <vector>
+
+#include "orchestrator/core/runner.h"
+#include "orchestrator/core/summary.h"
+#include "plant/common/data_root.h"
+#include "plant/common/files.h"
+
+namespace phevsim {
+
+void write_run_output(const std::string& dir, const TraceWriter* trace, const results::RunSummary& summary) {
+  make_directories(dir);
+  if (trace != nullptr) write_file_atomically(join_path(dir, "trace.csv"), trace->csv());
+  write_file_atomically(join_path(dir, "summary.json"), summary_to_json(summary));
+}
+
+results::RunSummary run_in_process(const LoadedScenario& scenario, const std::string& out_dir,
+                                   const std::function<void(uint64_t step)>& progress, uint64_t progress_every) {
+  const SampledCycle& cycle = scenario.sampled;
+  Simulation sim = make_simulation(scenario);
+  const double dt_s = static_cast<double>(cycle.step_ns) * 1e-9;
+  SummaryBuilder summary(scenario.spec.name(), cycle.name, scenario.spec.controller().name(), dt_s);
+  const bool write_files = !out_dir.empty();
+  const bool trace_on = write_files && scenario.spec.output().write_trace();
+  TraceWriter trace(cycle.step_ns, scenario.spec.output().trace_every_n_steps(), trace_on ? cycle.steps : 0);
+  std::vector<StepObserver*> observers{&summary};
+  if (trace_on) observers.push_back(&trace);
+  run_steps(sim, cycle, observers, progress, progress_every);
+  const results::RunSummary result = summary.finish(sim.params, sim.state);
+  if (write_files) write_run_output(out_dir, trace_on ? &trace : nullptr, result);
+  return result;
+}
+
+}  // namespace phevsim

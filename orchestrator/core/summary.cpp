@@ -1,0 +1,195 @@
+#include "orchestrator/core/summary.h"
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+
+#include <google/protobuf/util/json_util.h>
+
+#include "plant/common/error.h"
+#include "plant/common/units.h"
+
+namespace phevsim {
+namespace {
+constexpr double kJ_per_MJ = 1e6;
+constexpr double kMetersPerKm = 1000.0;
+constexpr double kGramsPerKg = 1000.0;
+}  // namespace
+
+SummaryBuilder::SummaryBuilder(std::string scenario, std::string cycle, std::string controller, double dt_s)
+    : scenario_(std::move(scenario)), cycle_(std::move(cycle)), controller_(std::move(controller)), dt_s_(dt_s) {}
+
+void SummaryBuilder::on_start(const VehicleParams& params, const VehicleState& initial) {
+  vehicle_ = params.name;
+  initial_soc_pct_ = initial.battery.soc_frac * 100.0;
+  final_soc_pct_ = initial_soc_pct_;
+  fuel_density_g_per_L_ = params.engine.fuel_density_kg_per_L * kGramsPerKg;
+  fuel_lhv_J_per_g_ = params.engine.fuel_lhv_J_per_g;
+  // Best brake efficiency over the fuel map's grid.
+  const Table2D& fuel = params.engine.fuel_gps;
+  best_engine_efficiency_ = 0.0;
+  for (size_t i = 0; i < fuel.x().size(); ++i) {
+    for (size_t j = 0; j < fuel.y().size(); ++j) {
+      const double flow_gps = fuel.z()[i * fuel.y().size() + j];
+      const double power_W = fuel.x()[i] * fuel.y()[j];
+      if (flow_gps > 0 && power_W <= params.engine.max_power_W) {
+        best_engine_efficiency_ = std::max(best_engine_efficiency_, power_W / (flow_gps * fuel_lhv_J_per_g_));
+      }
+    }
+  }
+}
+
+void SummaryBuilder::on_step(const Measurement&, const Command&, const StepRecord& r) {
+  ++steps_;
+  distance_m_ = r.distance_m;
+  fuel_g_ += r.fuel_g;
+  hc_g_ += r.hc_g;
+  co_g_ += r.co_g;
+  nox_g_ += r.nox_g;
+  co2_g_ += r.co2_g;
+  const double terminal_J = r.battery.terminal_power_W * dt_s_;
+  battery_terminal_J_ += terminal_J;
+  (terminal_J > 0 ? battery_discharge_J_ : battery_charge_J_) += std::fabs(terminal_J);
+  mode_time_s_[static_cast<int>(r.mode)] += dt_s_;
+  engine_starts_ += r.engine_started ? 1 : 0;
+  const double error_kmh = (r.speed_mps - r.target_speed_mps) * units::kKmhPerMps;
+  speed_error_sq_ += error_kmh * error_kmh;
+  speed_error_max_ = std::max(speed_error_max_, std::fabs(error_kmh));
+  out_of_tolerance_s_ = std::fabs(error_kmh) > kFollowToleranceSpeed_kmh ? out_of_tolerance_s_ + dt_s_ : 0.0;
+  not_followed_ |= out_of_tolerance_s_ > kFollowToleranceTime_s;
+  final_soc_pct_ = r.soc_pct;
+  final_temperature_C_ = r.battery_temperature_C;
+  fuel_J_ += r.fuel_energy_J;
+  chem_J_ += r.battery_chemical_J;
+  engine_loss_J_ += r.engine_loss_J;
+  gen_loss_J_ += r.generator_loss_J;
+  motor_loss_J_ += r.motor_loss_J;
+  gear_loss_J_ += r.gear_loss_J;
+  battery_loss_J_ += r.battery_loss_J;
+  aux_J_ += r.auxiliary_J;
+  brake_J_ += r.brake_loss_J;
+  road_J_ += r.road_load_J;
+  kinetic_J_ += r.kinetic_change_J;
+  unserved_J_ += r.unserved_battery_J;
+  engine_work_J_ += r.engine_work_J;
+}
+
+results::RunSummary SummaryBuilder::finish(const VehicleParams& params, const VehicleState& final_state) const {
+  results::RunSummary s;
+  s.set_scenario(scenario_);
+  s.set_vehicle(vehicle_);
+  s.set_cycle(cycle_);
+  s.set_controller(controller_);
+  s.set_steps(steps_);
+  s.set_step_ns(static_cast<uint64_t>(std::llround(dt_s_ * 1e9)));
+  s.set_duration_s(static_cast<double>(steps_) * dt_s_);
+  const double km = distance_m_ / kMetersPerKm;
+  const double per_100km = km > 0 ? 100.0 / km : 0.0;
+  s.set_distance_km(km);
+  s.set_fuel_l(fuel_g_ / fuel_density_g_per_L_);
+  s.set_fuel_l_per_100km(s.fuel_l() * per_100km);
+  s.set_electricity_kwh(battery_terminal_J_ / units::kJoulesPerKwh);
+  s.set_electricity_kwh_per_100km(s.electricity_kwh() * per_100km);
+  s.set_electricity_gasoline_equivalent_l_per_100km(s.electricity_kwh_per_100km() / kGasolineEquivalent_kWh_per_L);
+  s.set_total_gasoline_equivalent_l_per_100km(s.fuel_l_per_100km() + s.electricity_gasoline_equivalent_l_per_100km());
+  const double per_km = km > 0 ? 1.0 / km : 0.0;
+  s.set_co2_g_per_km(co2_g_ * per_km);
+  s.set_hc_g_per_km(hc_g_ * per_km);
+  s.set_co_g_per_km(co_g_ * per_km);
+  s.set_nox_g_per_km(nox_g_ * per_km);
+  s.set_initial_soc_pct(initial_soc_pct_);
+  s.set_final_soc_pct(final_soc_pct_);
+  s.set_delta_soc_pct(initial_soc_pct_ - final_soc_pct_);
+  s.set_final_soh_capacity_pct(soh_capacity_pct(final_state.battery));
+  s.set_final_soh_resistance_pct(soh_resistance_pct(params.battery, final_state.battery));
+  s.set_final_battery_temperature_c(final_temperature_C_);
+  s.set_time_ev_s(mode_time_s_[static_cast<int>(Mode::kEv)]);
+  s.set_time_series_s(mode_time_s_[static_cast<int>(Mode::kSeries)]);
+  s.set_time_parallel_s(mode_time_s_[static_cast<int>(Mode::kParallel)]);
+  s.set_time_engine_s(mode_time_s_[static_cast<int>(Mode::kEngine)]);
+  s.set_engine_starts(engine_starts_);
+  s.set_engine_starts_per_km(engine_starts_ * per_km);
+  s.set_engine_work_kwh(engine_work_J_ / units::kJoulesPerKwh);
+  s.set_battery_discharge_kwh(battery_discharge_J_ / units::kJoulesPerKwh);
+  s.set_battery_charge_kwh(battery_charge_J_ / units::kJoulesPerKwh);
+  const double supplied = engine_work_J_ + battery_discharge_J_;
+  s.set_engine_share_pct(supplied > 0 ? 100.0 * engine_work_J_ / supplied : 0.0);
+  s.set_speed_error_rms_kmh(steps_ ? std::sqrt(speed_error_sq_ / static_cast<double>(steps_)) : 0.0);
+  s.set_speed_error_max_kmh(speed_error_max_);
+  s.set_cycle_not_followed(not_followed_);
+  auto* e = s.mutable_energy();
+  e->set_fuel_mj(fuel_J_ / kJ_per_MJ);
+  e->set_battery_chemical_mj(chem_J_ / kJ_per_MJ);
+  e->set_engine_loss_mj(engine_loss_J_ / kJ_per_MJ);
+  e->set_generator_loss_mj(gen_loss_J_ / kJ_per_MJ);
+  e->set_motor_loss_mj(motor_loss_J_ / kJ_per_MJ);
+  e->set_gear_loss_mj(gear_loss_J_ / kJ_per_MJ);
+  e->set_battery_loss_mj(battery_loss_J_ / kJ_per_MJ);
+  e->set_auxiliary_mj(aux_J_ / kJ_per_MJ);
+  e->set_brake_loss_mj(brake_J_ / kJ_per_MJ);
+  e->set_road_load_mj(road_J_ / kJ_per_MJ);
+  e->set_kinetic_change_mj(kinetic_J_ / kJ_per_MJ);
+  e->set_unserved_battery_mj(unserved_J_ / kJ_per_MJ);
+  const double sources = fuel_J_ + chem_J_;
+  const double sinks = engine_loss_J_ + gen_loss_J_ + motor_loss_J_ + gear_loss_J_ + battery_loss_J_ + aux_J_ +
+                       brake_J_ + road_J_ + kinetic_J_ - unserved_J_;
+  s.set_mean_engine_efficiency_pct(fuel_J_ > 0 ? 100.0 * engine_work_J_ / fuel_J_ : 0.0);
+  s.set_soc_correction_rate_g_per_kwh(units::kJoulesPerKwh / (best_engine_efficiency_ * kNominalElectricPathEfficiency * fuel_lhv_J_per_g_));
+  const double correction_g = battery_terminal_J_ / units::kJoulesPerKwh * s.soc_correction_rate_g_per_kwh();
+  s.set_fuel_soc_corrected_l_per_100km((fuel_g_ + correction_g) / fuel_density_g_per_L_ * per_100km);
+  e->set_residual_pct(std::fabs(sources) > 0 ? 100.0 * (sources - sinks) / std::fabs(sources) : 0.0);
+  return s;
+}
+
+std::string summary_to_json(const results::RunSummary& s) {
+  google::protobuf::util::JsonPrintOptions options;
+  options.add_whitespace = true;
+  options.always_print_primitive_fields = true;
+  options.preserve_proto_field_names = true;
+  std::string json;
+  google::protobuf::util::MessageToJsonString(s, &json, options);
+  return json;
+}
+
+std::string summary_table(const results::RunSummary& s) {
+  std::ostringstream os;
+  char line[160];
+  auto row = [&](const char* label, double value, const char* unit) {
+    std::snprintf(line, sizeof line, "  %-38s %12.3f  %s\n", label, value, unit);
+    os << line;
+  };
+  os << "scenario " << s.scenario() << " | vehicle " << s.vehicle() << " | cycle " << s.cycle() << " | controller "
+     << s.controller() << "\n";
+  row("distance", s.distance_km(), "km");
+  row("fuel", s.fuel_l_per_100km(), "L/100 km");
+  row("electricity", s.electricity_kwh_per_100km(), "kWh/100 km");
+  row("electricity as gasoline (8.9 kWh/L)", s.electricity_gasoline_equivalent_l_per_100km(), "L/100 km");
+  row("total gasoline equivalent", s.total_gasoline_equivalent_l_per_100km(), "L/100 km");
+  row("fuel, SOC-corrected (net battery energy", s.fuel_soc_corrected_l_per_100km(), "L/100 km");
+  std::snprintf(line, sizeof line, "    charged at %.0f g of fuel per kWh)\n", s.soc_correction_rate_g_per_kwh());
+  os << line;
+  row("CO2", s.co2_g_per_km(), "g/km");
+  row("HC", s.hc_g_per_km(), "g/km");
+  row("CO", s.co_g_per_km(), "g/km");
+  row("NOx", s.nox_g_per_km(), "g/km");
+  row("SOC initial", s.initial_soc_pct(), "%");
+  row("SOC final", s.final_soc_pct(), "%");
+  row("delta SOC (initial - final)", s.delta_soc_pct(), "%");
+  row("SOH final (capacity)", s.final_soh_capacity_pct(), "%");
+  row("time EV / series", s.time_ev_s(), "s");
+  row("", s.time_series_s(), "s");
+  row("time parallel / engine", s.time_parallel_s(), "s");
+  row("", s.time_engine_s(), "s");
+  row("engine starts", s.engine_starts(), "");
+  row("energy from engine (brake work)", s.engine_work_kwh(), "kWh");
+  row("energy from battery (discharge)", s.battery_discharge_kwh(), "kWh");
+  row("engine share", s.engine_share_pct(), "%");
+  row("speed error RMS", s.speed_error_rms_kmh(), "km/h");
+  row("speed error max", s.speed_error_max_kmh(), "km/h");
+  row("energy balance residual", s.energy().residual_pct(), "%");
+  if (s.cycle_not_followed()) os << "  WARNING: the vehicle could not follow the cycle (error > 2 km/h for > 1 s)\n";
+  return os.str();
+}
+
+}  // namespace phevsim

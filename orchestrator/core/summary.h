@@ -1,0 +1,61 @@
+// Builds a run's summary (results.RunSummary) from its steps, as an observer.
+#pragma once
+
+#include <array>
+#include <string>
+
+#include "orchestrator/core/step_observer.h"
+#include "plant/common/files.h"
+#include "results.pb.h"
+
+namespace phevsim {
+
+// Gasoline-equivalent of electricity: 8.9 kWh of electricity count as one litre
+// (docs/architecture.md §5; the energy content of a litre of gasoline).
+constexpr double kGasolineEquivalent_kWh_per_L = 8.9;
+// A trace error above this for longer than kFollowToleranceTime_s means the vehicle
+// could not follow the cycle (the WLTP tolerance is +/- 2 km/h within 1 s).
+constexpr double kFollowToleranceSpeed_kmh = 2.0;
+constexpr double kFollowToleranceTime_s = 1.0;
+// Engine work to battery terminal energy through the generator and its gear, used
+// only to charge a run's net battery energy at the engine's rate.
+constexpr double kNominalElectricPathEfficiency = 0.85;
+
+
+class SummaryBuilder final : public StepObserver {
+ public:
+  SummaryBuilder(std::string scenario, std::string cycle, std::string controller, double dt_s);
+  void on_start(const VehicleParams& params, const VehicleState& initial) override;
+  void on_step(const Measurement& m, const Command& c, const StepRecord& r) override;
+  // The summary of the steps seen so far; `params` and `state` give the final SOH.
+  results::RunSummary finish(const VehicleParams& params, const VehicleState& final_state) const;
+
+ private:
+  std::string scenario_, cycle_, controller_;
+  double dt_s_;
+  std::string vehicle_;
+  double initial_soc_pct_ = 0;
+  uint64_t steps_ = 0;
+  double distance_m_ = 0;
+  double fuel_g_ = 0, hc_g_ = 0, co_g_ = 0, nox_g_ = 0, co2_g_ = 0;
+  double fuel_density_g_per_L_ = 745;
+  double fuel_lhv_J_per_g_ = 43000;
+  double best_engine_efficiency_ = 0.3;
+  double battery_terminal_J_ = 0, battery_discharge_J_ = 0, battery_charge_J_ = 0;
+  std::array<double, kModeCount> mode_time_s_{};
+  uint32_t engine_starts_ = 0;
+  double speed_error_sq_ = 0, speed_error_max_ = 0;
+  double out_of_tolerance_s_ = 0;
+  bool not_followed_ = false;
+  double final_soc_pct_ = 0, final_temperature_C_ = 0;
+  // Energy terms, J.
+  double fuel_J_ = 0, chem_J_ = 0, engine_loss_J_ = 0, gen_loss_J_ = 0, motor_loss_J_ = 0, gear_loss_J_ = 0;
+  double battery_loss_J_ = 0, aux_J_ = 0, brake_J_ = 0, road_J_ = 0, kinetic_J_ = 0, unserved_J_ = 0;
+  double engine_work_J_ = 0;
+};
+
+std::string summary_to_json(const results::RunSummary& s);
+// The printed table of a summary.
+std::string summary_table(const results::RunSummary& s);
+
+}  // namespace phevsim

@@ -1,0 +1,79 @@
+#include "orchestrator/core/trace_writer.h"
+
+#include <charconv>
+#include <cinttypes>
+#include <cstdio>
+#include "plant/common/units.h"
+
+namespace phevsim {
+namespace {
+constexpr uint64_t kNsPerS = 1000000000ULL;
+constexpr size_t kBytesPerRow = 320;
+}  // namespace
+
+const char* TraceWriter::header() {
+  return "time_s,step,target_speed_kmh,speed_kmh,distance_m,grade_pct,mode,engine_on,wheel_force_demand_N,"
+         "wheel_force_N,friction_brake_N,engine_speed_rpm,engine_torque_Nm,front_motor_torque_Nm,"
+         "rear_motor_torque_Nm,generator_torque_Nm,battery_power_kW,battery_current_A,battery_voltage_V,soc_pct,"
+         "battery_temperature_C,battery_heat_W,fuel_rate_gps,fuel_cumulative_g,co2_rate_gps,hc_rate_mgps,"
+         "co_rate_mgps,nox_rate_mgps\n";
+}
+
+TraceWriter::TraceWriter(uint64_t step_ns, uint64_t every_n_steps, uint64_t expected_steps)
+    : step_ns_(step_ns), every_(every_n_steps) {
+  text_.reserve(kBytesPerRow * (expected_steps / every_n_steps + 2));
+  text_ += header();
+}
+
+namespace {
+// Appends `v` as printf's "%.<precision>g" would (std::to_chars with a precision is
+// specified as printf in the C locale), without printf's parsing: the trace of a farm
+// is millions of rows.
+void append_g(std::string& out, double v, int precision) {
+  char buffer[40];
+  const auto r = std::to_chars(buffer, buffer + sizeof buffer, v, std::chars_format::general, precision);
+  out.append(buffer, static_cast<size_t>(r.ptr - buffer));
+  out += ',';
+}
+void append_u(std::string& out, uint64_t v) {
+  char buffer[24];
+  const auto r = std::to_chars(buffer, buffer + sizeof buffer, v);
+  out.append(buffer, static_cast<size_t>(r.ptr - buffer));
+}
+}  // namespace
+
+void TraceWriter::on_step(const Measurement& m, const Command&, const StepRecord& r) {
+  cumulative_fuel_g_ += r.fuel_g;
+  const uint64_t k1 = m.step + 1;
+  if (k1 % every_ != 0) return;
+  const double dt_s = static_cast<double>(step_ns_) * 1e-9;
+  const uint64_t t_ns = k1 * step_ns_;
+  // time_s as seconds '.' nine digits of nanoseconds (exact, never rounded).
+  append_u(text_, t_ns / kNsPerS);
+  char fraction[11];
+  std::snprintf(fraction, sizeof fraction, ".%09" PRIu64, t_ns % kNsPerS);
+  text_ += fraction;
+  text_ += ',';
+  append_u(text_, k1);
+  text_ += ',';
+  append_g(text_, r.target_speed_mps * units::kKmhPerMps, 6);
+  append_g(text_, r.speed_mps * units::kKmhPerMps, 6);
+  append_g(text_, r.distance_m, 9);
+  append_g(text_, r.grade_frac * 100.0, 4);
+  text_ += mode_name(r.mode);
+  text_ += r.engine_on ? ",1," : ",0,";
+  for (double v : {r.wheel_force_demand_N, r.wheel_force_N, r.friction_brake_N, r.engine_speed_radps * units::kRpmPerRadps,
+                   r.engine_torque_Nm, r.front_motor_torque_Nm, r.rear_motor_torque_Nm, r.generator_torque_Nm,
+                   r.battery.terminal_power_W * 1e-3, r.battery.current_A, r.battery.terminal_voltage_V}) {
+    append_g(text_, v, 6);
+  }
+  append_g(text_, r.soc_pct, 9);
+  append_g(text_, r.battery_temperature_C, 6);
+  append_g(text_, r.battery.heat_total_W, 6);
+  append_g(text_, r.fuel_g / dt_s, 6);
+  append_g(text_, cumulative_fuel_g_, 9);
+  for (double v : {r.co2_g / dt_s, r.hc_g / dt_s * 1e3, r.co_g / dt_s * 1e3, r.nox_g / dt_s * 1e3}) append_g(text_, v, 6);
+  text_.back() = '\n';
+}
+
+}  // namespace phevsim

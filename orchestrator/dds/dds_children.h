@@ -1,0 +1,66 @@
+// The embedded deployment of `phevsim run`: plant, controller and logger started as
+// child processes of this one (`/proc/self/exe plant|controller|logger`), watched
+// while the run goes on and always stopped at the end, even on error or Ctrl-C,
+// with the shared-memory files they leave removed (docs/architecture.md §6).
+#pragma once
+
+#include <sys/types.h>
+
+#include <set>
+#include <string>
+#include <vector>
+
+namespace phevsim {
+
+// Time a child gets to exit after SIGTERM before it is killed.
+constexpr int kChildStopGrace_ms = 1000;
+
+// A child to start: `phevsim ARGS... --domain D --group G`, known as `name`.
+struct ChildSpec {
+  std::string name;
+  std::vector<std::string> args;
+};
+
+class ServiceProcesses {
+ public:
+  // Starts the three services on `domain_id` in the DDS partition `group`; `exe` is
+  // the phevsim binary (empty: /proc/self/exe). Each child gets SIGTERM if this
+  // process dies. Throws Error(kRuntime) if a child cannot be started.
+  ServiceProcesses(int domain_id, const std::string& group, const std::string& exe = "");
+  // Any set of children (a farm's logger and workers).
+  ServiceProcesses(int domain_id, const std::string& group, const std::vector<ChildSpec>& children,
+                   const std::string& exe = "");
+  ~ServiceProcesses();  // stop()
+  ServiceProcesses(const ServiceProcesses&) = delete;
+  ServiceProcesses& operator=(const ServiceProcesses&) = delete;
+
+  // "" while every child runs, else which one ended and how, e.g.
+  // "plant (pid 1234) was killed by signal 9". Cheap: one waitpid per child.
+  std::string lost();
+  // The same for the child called `name` only.
+  std::string lost(const std::string& name);
+  // SIGTERM to the children still running, SIGKILL after kChildStopGrace_ms, reap
+  // them, then remove the zombie Fast DDS shared-memory files that appeared since
+  // the start (call after this process' own participants are gone). Idempotent.
+  void stop();
+  std::vector<pid_t> pids() const;
+
+ private:
+  struct Child {
+    std::string role;
+    pid_t pid = -1;
+    bool reaped = false;
+    int status = 0;
+  };
+  std::string lost(Child& child);
+  std::vector<Child> children_;
+  std::set<std::string> shm_before_;
+  bool stopped_ = false;
+};
+
+// SIGINT / SIGTERM / SIGHUP in the orchestrator set a flag that its wait loops look
+// at (then the run stops its children and cleans up).
+void install_interrupt_handlers();
+bool interrupted();
+
+}  // namespace phevsim

@@ -1,0 +1,429 @@
+#include "orchestrator/dds/farm_run.h"
+
+#include <chrono>
+#include <deque>
+#include <map>
+#include <mutex>
+#include <cstdio>
+#include <set>
+
+#include "orchestrator/dds/dds_children.h"
+#include "phevsim_ddsPubSubTypes.h"
+#include "plant/common/error.h"
+#include "services/convert.h"
+#include "services/node.h"
+#include "services/service_common.h"
+
+namespace phevsim {
+namespace {
+namespace edds = eprosima::fastdds::dds;
+using services::Node;
+using services::TopicKind;
+namespace topic = services::topic;
+using Clock = std::chrono::steady_clock;
+
+constexpr int kWaitSlice_ms = 20;
+constexpr int kLoggerWait_ms = 30000;
+// A tick unanswered this long is sent again (same seq; the worker answers a repeated
+// tick with its report again): a sample lost with a dying peer is not always repaired.
+constexpr int kTickResend_ms = 250;
+
+double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
+int64_t ms_since(Clock::time_point t) {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - t).count();
+}
+
+// Names of the participants that left (goodbye or lease expired).
+class Departures final : public edds::DomainParticipantListener {
+ public:
+  void on_participant_discovery(edds::DomainParticipant*, eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+    using Info = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo;
+    if (info.status != Info::REMOVED_PARTICIPANT && info.status != Info::DROPPED_PARTICIPANT) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    gone_.insert(info.info.m_participantName.to_string());
+  }
+  bool gone(const std::string& name) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return gone_.count(name) > 0;
+  }
+
+ private:
+  std::mutex mutex_;
+  std::set<std::string> gone_;
+};
+
+enum class JobState { kPending, kRunning, kLogging, kFinal };
+
+struct JobTrack {
+  JobState state = JobState::kPending;
+  uint32_t attempt = 0;
+  std::string worker;  // running on (kRunning / kLogging)
+  uint64_t k = 0;      // steps done by the current attempt
+  uint64_t logged = 0; // of them, steps the logger has logged
+  FarmResult result;
+};
+
+struct WorkerTrack {
+  std::string name;
+  std::string participant;
+  uint32_t lanes = 0;
+  bool alive = true;
+  bool usable = false;
+  std::set<size_t> jobs;  // assigned, not yet reported over
+  bool tick_in_flight = false;
+  uint64_t seq = 0;
+  Clock::time_point tick_time;  // first sent
+  Clock::time_point tick_sent;  // last sent
+};
+
+class FarmScheduler {
+ public:
+  FarmScheduler(const std::vector<FarmJob>& jobs, const FarmRunOptions& o)
+      : jobs_(jobs),
+        o_(o),
+        node_(o.domain_id, "farm", o.group, &departures_),
+        assign_(node_.writer<dds::LaneAssignmentPubSubType>(topic::kLaneAssignment, TopicKind::kLog)),
+        tick_(node_.writer<dds::FarmTickPubSubType>(topic::kFarmTick, TopicKind::kStep)),
+        status_(node_.reader<dds::WorkerStatusPubSubType>(topic::kWorkerStatus, TopicKind::kState)),
+        report_(node_.reader<dds::WorkerReportPubSubType>(topic::kWorkerReport, TopicKind::kStep)),
+        summary_(node_.reader<dds::ScenarioSummaryPubSubType>(topic::kScenarioSummary, TopicKind::kState)),
+        logged_(node_.reader<dds::LoggerProgressPubSubType>(topic::kLoggerProgress, TopicKind::kStep)),
+        track_(jobs.size()) {
+    for (size_t i = 0; i < jobs.size(); ++i) {
+      pending_.push_back(i);
+      index_[jobs[i].id] = i;
+      steps_total_ += jobs[i].steps;
+    }
+  }
+
+  void run() {
+    start_ = Clock::now();
+    wait_for_logger();
+    Clock::time_point last_progress = Clock::now();
+    Clock::time_point idle_since = Clock::now();
+    while (finals_ < jobs_.size()) {
+      node_.inbox().wait_for(std::chrono::milliseconds(kWaitSlice_ms));
+      if (interrupted()) throw Error(ErrorCode::kRuntime, "farm interrupted (finished scenarios are kept; --resume runs the rest)");
+      if (o_.logger_lost) {
+        if (const std::string what = o_.logger_lost(); !what.empty()) throw Error(ErrorCode::kRuntime, "the logger " + what);
+      }
+      if (departures_.gone(node_.peer("logger"))) throw Error(ErrorCode::kRuntime, "the logger left the farm");
+      handle_status();
+      handle_reports();
+      handle_logged();
+      handle_summaries();
+      check_workers();
+      schedule();
+      if (usable_workers() > 0 || pending_.empty()) idle_since = Clock::now();
+      if (ms_since(idle_since) > o_.worker_wait_ms) {
+        throw Error(ErrorCode::kRuntime, "no worker to run the farm's " + std::to_string(pending_.size()) +
+                                             " waiting scenarios for " + std::to_string(o_.worker_wait_ms / 1000) +
+                                             " s (start `phevsim worker`, or let the farm start local ones)");
+      }
+      if (o_.progress && ms_since(last_progress) >= kProgressPeriod_ms) {
+        last_progress = Clock::now();
+        o_.progress(progress());
+      }
+    }
+    if (o_.progress) o_.progress(progress());
+    stepping_s_ = started_ ? seconds_since(first_assignment_) : 0;
+  }
+
+  double stepping_s() const { return stepping_s_; }
+
+ private:
+  void wait_for_logger() {
+    const std::string logger = node_.peer("logger");
+    while (assign_.matched_with(logger) < 1 || summary_.matched_with(logger) < 1 || logged_.matched_with(logger) < 1) {
+      node_.inbox().wait_for(std::chrono::milliseconds(kWaitSlice_ms));
+      if (interrupted()) throw Error(ErrorCode::kRuntime, "farm interrupted");
+      if (o_.logger_lost) {
+        if (const std::string what = o_.logger_lost(); !what.empty()) throw Error(ErrorCode::kRuntime, "the logger " + what);
+      }
+      if (ms_since(start_) > kLoggerWait_ms) throw Error(ErrorCode::kRuntime, "no logger answered within 30 s");
+    }
+  }
+
+  size_t usable_workers() const {
+    size_t n = 0;
+    for (const auto& [name, w] : workers_) n += w.alive && w.usable ? 1 : 0;
+    return n;
+  }
+
+  void handle_status() {
+    statuses_.clear();
+    status_.drain(statuses_);
+    for (const auto& s : statuses_) {
+      const std::string name = s.worker().to_string();
+      if (name.empty() || name.size() > dds::kWorkerNameMaxLength) continue;
+      auto [it, fresh] = workers_.try_emplace(name);
+      WorkerTrack& w = it->second;
+      if (fresh) {
+        w.name = name;
+        w.participant = services::participant_name("worker:" + name, o_.group);
+      }
+      if (s.state() == dds::WORKER_STOPPED) {
+        lose(w, "it stopped");
+        continue;
+      }
+      w.lanes = std::min<uint32_t>(s.lanes(), dds::kLanesPerWorkerMax);
+    }
+  }
+
+  void check_workers() {
+    for (auto& [name, w] : workers_) {
+      if (!w.alive) continue;
+      if (o_.local_worker_lost) {
+        if (const std::string what = o_.local_worker_lost(name); !what.empty()) {
+          lose(w, what);
+          continue;
+        }
+      }
+      if (departures_.gone(w.participant)) {
+        lose(w, "its DDS participant left or stopped answering");
+        continue;
+      }
+      if (w.tick_in_flight && ms_since(w.tick_time) > o_.stall_timeout_ms) {
+        lose(w, "it answered no tick for " + std::to_string(o_.stall_timeout_ms / 1000) + " s");
+        continue;
+      }
+      if (w.tick_in_flight && ms_since(w.tick_sent) > kTickResend_ms) send_tick(w);
+      if (!w.usable && w.lanes > 0) {
+        w.usable = assign_.matched_with(w.participant) > 0 && tick_.matched_with(w.participant) > 0 &&
+                   report_.matched_with(w.participant) > 0;
+      }
+    }
+  }
+
+  // The worker's unfinished scenarios go back to the queue (front: they waited).
+  void lose(WorkerTrack& w, const std::string& why) {
+    if (!w.alive) return;
+    w.alive = false;
+    w.usable = false;
+    std::fprintf(stderr, "\nphevsim farm: worker %s lost: %s; its scenarios run again elsewhere\n", w.name.c_str(),
+                 why.c_str());
+    for (auto it = w.jobs.rbegin(); it != w.jobs.rend(); ++it) {
+      JobTrack& t = track_[*it];
+      if (t.state == JobState::kFinal) continue;
+      t.state = JobState::kPending;
+      t.k = 0;
+      if (t.attempt >= o_.max_attempts) {
+        finish(*it, false, "lost with its worker " + std::to_string(t.attempt) + " times (last: " + w.name + ", " + why + ")");
+        continue;
+      }
+      pending_.push_front(*it);
+    }
+    w.jobs.clear();
+  }
+
+  void schedule() {
+    // Round robin over the usable workers with free lanes, one scenario at a time, so
+    // that a farm spreads evenly over workers that appear together.
+    // At the start, wait (a while) for the workers expected, so that the first
+    // scenarios are spread over all of them; later a lost worker changes nothing here.
+    if (!started_) {
+      if (usable_workers() < o_.min_workers && ms_since(start_) < o_.worker_wait_ms) return;
+      started_ = true;
+      first_assignment_ = Clock::now();
+    }
+    bool assigned = true;
+    while (!pending_.empty() && assigned) {
+      assigned = false;
+      for (auto& [name, w] : workers_) {
+        if (pending_.empty()) break;
+        if (!w.alive || !w.usable || w.jobs.size() >= w.lanes) continue;
+        assign(pending_.front(), w);
+        pending_.pop_front();
+        assigned = true;
+      }
+    }
+    for (auto& [name, w] : workers_) {
+      if (!w.alive || !w.usable || w.tick_in_flight || w.jobs.empty() || ahead_of_logger(w)) continue;
+      ++w.seq;
+      w.tick_in_flight = true;
+      w.tick_time = Clock::now();
+      send_tick(w);
+    }
+  }
+
+  void send_tick(WorkerTrack& w) {
+    dds::FarmTick t;
+    t.worker(w.name);
+    t.seq(w.seq);
+    t.steps(o_.steps_per_exchange);
+    w.tick_sent = Clock::now();
+    if (!tick_.write(t)) lose(w, "the farm cannot publish its tick");
+  }
+
+  void assign(size_t job, WorkerTrack& w) {
+    JobTrack& t = track_[job];
+    ++t.attempt;
+    t.state = JobState::kRunning;
+    t.worker = w.name;
+    t.k = 0;
+    t.logged = 0;
+    t.result.attempts = t.attempt;
+    t.result.workers += (t.result.workers.empty() ? "" : ";") + w.name;
+    w.jobs.insert(job);
+    dds::LaneAssignment a;
+    a.scenario_id(jobs_[job].id);
+    a.attempt(t.attempt);
+    a.worker(w.name);
+    std::string bytes;
+    jobs_[job].spec->SerializeToString(&bytes);
+    a.scenario_protobuf().assign(bytes.begin(), bytes.end());
+    a.output_dir(jobs_[job].output_dir);
+    a.write_files(o_.write_files);
+    if (!assign_.write(a)) lose(w, "the farm cannot publish an assignment to it");
+  }
+
+  void handle_reports() {
+    reports_.clear();
+    report_.drain(reports_);
+    for (const auto& r : reports_) {
+      auto it = workers_.find(r.worker().to_string());
+      if (it == workers_.end() || !it->second.alive || r.seq() != it->second.seq) continue;
+      WorkerTrack& w = it->second;
+      w.tick_in_flight = false;
+      for (const auto& lane : r.lanes()) {
+        auto found = index_.find(lane.scenario_id().to_string());
+        if (found == index_.end()) continue;
+        const size_t job = found->second;
+        JobTrack& t = track_[job];
+        if (t.worker != w.name || t.attempt != lane.attempt() || t.state != JobState::kRunning) continue;
+        t.k = std::min<uint64_t>(lane.k(), jobs_[job].steps);
+        if (lane.state() == dds::LANE_RUNNING) continue;
+        // Over on the worker: the logger's summary decides (a failure comes with one too).
+        t.state = JobState::kLogging;
+        w.jobs.erase(job);
+      }
+    }
+  }
+
+  void handle_logged() {
+    logged_in_.clear();
+    logged_.drain(logged_in_);
+    for (const auto& p : logged_in_) {
+      for (const auto& lane : p.lanes()) {
+        auto found = index_.find(lane.scenario_id().to_string());
+        if (found == index_.end()) continue;
+        JobTrack& t = track_[found->second];
+        if (t.attempt == lane.attempt()) t.logged = std::max<uint64_t>(t.logged, lane.k());
+      }
+    }
+  }
+
+  // A worker runs no lane more than kFarmLeadBatches ahead of the logger: then no
+  // batch writer ever waits for the logger (services/dds_setup.h).
+  bool ahead_of_logger(const WorkerTrack& w) const {
+    const uint64_t lead = static_cast<uint64_t>(services::kFarmLeadBatches) * o_.steps_per_exchange;
+    for (size_t job : w.jobs) {
+      const JobTrack& t = track_[job];
+      if (t.state == JobState::kRunning && t.k > t.logged + lead) return true;
+    }
+    return false;
+  }
+
+  void handle_summaries() {
+    summaries_.clear();
+    summary_.drain(summaries_);
+    for (const auto& s : summaries_) {
+      auto found = index_.find(s.scenario_id().to_string());
+      if (found == index_.end()) continue;
+      const size_t job = found->second;
+      JobTrack& t = track_[job];
+      if (t.state == JobState::kFinal || t.state == JobState::kPending) continue;
+      if (!s.ok()) {
+        finish(job, false, s.detail().to_string());
+        continue;
+      }
+      const auto& bytes = s.summary_protobuf();
+      if (!t.result.summary.ParseFromArray(bytes.data(), static_cast<int>(bytes.size()))) {
+        finish(job, false, "the logger's summary cannot be read");
+        continue;
+      }
+      t.result.has_summary = true;
+      t.k = jobs_[job].steps;
+      if (t.result.summary.cycle_not_followed()) {
+        finish(job, false, "the vehicle could not follow the cycle (speed error above 2 km/h for more than 1 s)");
+      } else {
+        finish(job, true, "");
+      }
+    }
+  }
+
+  void finish(size_t job, bool ok, const std::string& reason) {
+    JobTrack& t = track_[job];
+    t.state = JobState::kFinal;
+    t.result.ok = ok;
+    t.result.reason = reason;
+    ++finals_;
+    (ok ? done_ : failed_) += 1;
+    steps_final_ += jobs_[job].steps;
+    // A worker still running it (an attempt that became needless) lets it go.
+    for (auto& [name, w] : workers_) {
+      if (w.jobs.erase(job) > 0 && w.alive) {
+        dds::LaneAssignment cancel;
+        cancel.scenario_id(jobs_[job].id);
+        cancel.attempt(t.attempt);
+        assign_.write(cancel);
+      }
+    }
+    services::forget_instance(assign_, jobs_[job].id);
+    if (o_.on_result) o_.on_result(job, t.result);
+  }
+
+  FarmProgress progress() const {
+    FarmProgress p;
+    p.total = jobs_.size();
+    p.done = done_;
+    p.failed = failed_;
+    p.steps_total = steps_total_;
+    p.steps_done = steps_final_;
+    for (const auto& t : track_) {
+      if (t.state == JobState::kRunning || t.state == JobState::kLogging) {
+        ++p.running;
+        p.steps_done += t.k;
+      }
+    }
+    p.elapsed_s = seconds_since(start_);
+    p.steps_per_s = p.elapsed_s > 0 ? static_cast<double>(p.steps_done) / p.elapsed_s : 0;
+    p.workers = usable_workers();
+    return p;
+  }
+
+  const std::vector<FarmJob>& jobs_;
+  const FarmRunOptions& o_;
+  Departures departures_;
+  Node node_;
+  services::Writer<dds::LaneAssignment>& assign_;
+  services::Writer<dds::FarmTick>& tick_;
+  services::Reader<dds::WorkerStatus>& status_;
+  services::Reader<dds::WorkerReport>& report_;
+  services::Reader<dds::ScenarioSummary>& summary_;
+  services::Reader<dds::LoggerProgress>& logged_;
+  std::vector<dds::LoggerProgress> logged_in_;
+  std::vector<JobTrack> track_;
+  std::map<std::string, size_t> index_;
+  std::map<std::string, WorkerTrack> workers_;
+  std::deque<size_t> pending_;
+  std::vector<dds::WorkerStatus> statuses_;
+  std::vector<dds::WorkerReport> reports_;
+  std::vector<dds::ScenarioSummary> summaries_;
+  bool started_ = false;
+  Clock::time_point first_assignment_;
+  double stepping_s_ = 0;
+  size_t finals_ = 0, done_ = 0, failed_ = 0;
+  uint64_t steps_total_ = 0, steps_final_ = 0;
+  Clock::time_point start_;
+};
+
+}  // namespace
+
+double run_farm(const std::vector<FarmJob>& jobs, const FarmRunOptions& options) {
+  FarmScheduler scheduler(jobs, options);
+  scheduler.run();
+  return scheduler.stepping_s();
+}
+
+}  // namespace phevsim

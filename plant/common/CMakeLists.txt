@@ -1,0 +1,5 @@
+file(GLOB COMMON_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*.cpp)
+add_library(phevsim_common STATIC ${COMMON_SOURCES})
+add_library(phevsim::common ALIAS phevsim_common)
+target_include_directories(phevsim_common PUBLIC ${PROJECT_SOURCE_DIR})
+target_compile_definitions(phevsim_common PRIVATE PHEVSIM_SOURCE_DIR="${PHEVSIM_SOURCE_DIR}")
