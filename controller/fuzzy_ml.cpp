@@ -106,6 +106,10 @@ FuzzyModeSelector::FuzzyModeSelector(const std::string& fll_path) : path_(fll_pa
     }
     terms_[i] = mode_->getTerm(kTermNames[i]);
   }
+  // fuzzylite collects the fired rules' activated terms in a vector that it clears (and
+  // so keeps) at every process(): given room for every rule once, here, evaluate()
+  // never allocates (tests/orchestrator/core/realtime_test.cpp).
+  mode_->fuzzyOutput()->terms().reserve(rule_count());
 }
 
 FuzzyModeSelector::~FuzzyModeSelector() = default;

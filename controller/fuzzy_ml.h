@@ -53,8 +53,8 @@ class FuzzyModeSelector {
   FuzzyModeSelector(const FuzzyModeSelector&) = delete;
   FuzzyModeSelector& operator=(const FuzzyModeSelector&) = delete;
 
-  // One inference. Inputs outside a variable's range are held at its edge. fuzzylite's
-  // process() is outside our control (it may allocate); this wrapper does not.
+  // One inference. Inputs outside a variable's range are held at its edge. No
+  // allocation: the constructor reserved the room fuzzylite's process() fills.
   ModeActivation evaluate(double speed_kmh, double soc_pct, double soc_pred_pct, double power_kW);
 
   std::size_t rule_count() const;  // over all rule blocks
