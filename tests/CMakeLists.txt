@@ -43,6 +43,20 @@ foreach(area ${TEST_AREAS})
   endforeach()
 endforeach()
 
+# The layers (docs/architecture.md §2): the target graph of a fresh configuration points
+# down with no cycle, and the lower layers build without Fast DDS.
+set(ARCH_CMAKE_ARGS -G ${CMAKE_GENERATOR} -DCMAKE_BUILD_TYPE=${CMAKE_BUILD_TYPE})
+if(CMAKE_CXX_COMPILER_LAUNCHER)
+  list(APPEND ARCH_CMAKE_ARGS -DCMAKE_CXX_COMPILER_LAUNCHER=${CMAKE_CXX_COMPILER_LAUNCHER})
+endif()
+add_test(NAME architecture_layers
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_layers.py ${PHEVSIM_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/architecture_layers ${ARCH_CMAKE_ARGS})
+add_test(NAME architecture_no_dds_build
+         COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/architecture/check_no_dds_build.sh ${PHEVSIM_SOURCE_DIR}
+                 ${CMAKE_CURRENT_BINARY_DIR}/architecture_no_dds ${ARCH_CMAKE_ARGS})
+set_tests_properties(architecture_layers architecture_no_dds_build PROPERTIES TIMEOUT 900)
+
 if(NOT PHEVSIM_WITH_DDS)
   return()
 endif()
