@@ -75,9 +75,13 @@ Command DpManager::update(const Measurement& m) {
   const std::size_t step =
       std::min<std::size_t>(static_cast<std::size_t>(m.step / model.plant_steps_per_dp_step()), model.steps() - 1);
   if (!holding_ || step != held_step_) {
-    held_ = model.command(step, choose(step, m));
+    const std::size_t u = choose(step, m);
+    held_ = model.command(step, u);
     held_step_ = step;
     holding_ = true;
+    // The plan: the SOC the optimum's model expects at the end of this DP step.
+    model.evaluate(step, m.soc_pct, cost_.data(), next_.data());
+    signals_.planned_soc_pct = next_[u];
   }
   return held_;
 }

@@ -42,7 +42,7 @@ double EcmsManager::cost_g(const Measurement& m, const Command& c, double s, dou
   return e.fuel_gps * dt_s + s * e.battery_power_W * dt_s / vehicle_.engine.fuel_lhv_J_per_g + start_g;
 }
 
-Command EcmsManager::best_command(const Measurement& m, double s, double dt_s) const {
+Command EcmsManager::best_command(const Measurement& m, double s, double dt_s, double* cost_g_out) const {
   Command best = split_.ev();
   double best_cost = std::numeric_limits<double>::infinity();
   bool best_feasible = false;
@@ -64,6 +64,7 @@ Command EcmsManager::best_command(const Measurement& m, double s, double dt_s) c
     for (double f : parallel_fractions_) consider(Command{Mode::kParallel, speed, f * wot});
     consider(split_.engine_only(m));
   }
+  if (cost_g_out != nullptr) *cost_g_out = best_cost;
   return best;
 }
 
@@ -76,7 +77,8 @@ Command EcmsManager::update(const Measurement& m) {
   const double soc_ref_pct = initial_soc_pct_ + (params_.final_soc_target_pct - initial_soc_pct_) * progress;
   s_ = std::max(0.0,
                 params_.initial_equivalence_factor + params_.soc_feedback_gain * (soc_ref_pct - m.soc_pct) / kPercent);
-  return best_command(m, s_, dt_s_);
+  signals_.equivalence_factor = s_;
+  return best_command(m, s_, dt_s_, &signals_.candidate_cost_g);
 }
 
 }  // namespace phevsim

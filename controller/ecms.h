@@ -40,8 +40,9 @@ class EcmsManager final : public EnergyManager {
   // (g over a step of dt_s; the candidate's feasibility in *feasible). For tests.
   double equivalence_factor() const { return s_; }
   double cost_g(const Measurement& m, const Command& c, double s, double dt_s, bool* feasible) const;
-  // The least-cost command at a fixed equivalence factor (no adaptation).
-  Command best_command(const Measurement& m, double s, double dt_s) const;
+  // The least-cost command at a fixed equivalence factor (no adaptation); its cost in
+  // *cost_g_out when given.
+  Command best_command(const Measurement& m, double s, double dt_s, double* cost_g_out = nullptr) const;
 
  private:
   EcmsParams params_;

@@ -6,6 +6,8 @@
 // order. update() is real-time safe: no allocation, no I/O, no clock.
 #pragma once
 
+#include <array>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -34,12 +36,31 @@ struct TripInfo {
   uint64_t step_ns = kDefaultStep_ns;  // the step every update() is for: the scenario's step_ns
 };
 
+// Marks a signal a manager does not have.
+constexpr double kNoSignal = std::numeric_limits<double>::quiet_NaN();
+
+// Why the manager did what it did in its last update(): opt-in trace columns
+// (`output { controller_signals: true }`) and the phevsim/controller_signals DDS topic
+// (docs/dds-interface.md). A signal a manager does not have stays kNoSignal.
+struct ControllerSignals {
+  double soc_forecast_pct = kNoSignal;  // fuzzy_ml: SOC at the trip's end were the rest EV
+  std::array<double, kModeCount> mode_activation{kNoSignal, kNoSignal, kNoSignal, kNoSignal};  // fuzzy_ml, by Mode
+  double equivalence_factor = kNoSignal;  // fuzzy_ml, ecms: fuel power per battery power
+  double candidate_cost_g = kNoSignal;    // ecms: equivalent fuel of the chosen candidate over the step
+  double planned_soc_pct = kNoSignal;     // dp: the optimum's SOC at this step; fuzzy_ml: its plan
+};
+
 class EnergyManager {
  public:
   virtual ~EnergyManager() = default;
   virtual const char* name() const = 0;
   virtual void reset(const TripInfo& trip) = 0;
   virtual Command update(const Measurement& m) = 0;
+  // The signals of the last update() (the chosen mode is the Command's).
+  const ControllerSignals& signals() const { return signals_; }
+
+ protected:
+  ControllerSignals signals_;  // set by update(); never allocates
 };
 
 // The controllers a scenario can name, and the factory. Unknown names throw

@@ -333,6 +333,9 @@ Command FuzzyMlManager::update(const Measurement& m) {
     if (parallel.found) choice = parallel;
   }
   charge_W_ = mode_ == Mode::kEv ? 0.0 : std::max(0.0, -choice.delivered.battery_power_W);
+  signals_.soc_forecast_pct = soc_pred_pct_;
+  signals_.mode_activation = activation_.degree;
+  signals_.equivalence_factor = s_;
   return choice.command;
 }
 

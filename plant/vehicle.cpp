@@ -128,6 +128,12 @@ const char* mode_name(Mode mode) {
   return "?";
 }
 
+const char* mode_override_reason(Mode commanded, Mode delivered) {
+  if (commanded == delivered) return "";
+  if ((commanded == Mode::kParallel || commanded == Mode::kEngine) && delivered == Mode::kSeries) return "clutch_speed";
+  return "plant";
+}
+
 VehicleParams make_vehicle_params(const config::VehicleSpec& v, const std::string& dir,
                                   const config::ScenarioSpec& scenario) {
   VehicleParams p;

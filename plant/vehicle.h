@@ -183,6 +183,12 @@ PowertrainPlan plan_powertrain(const VehicleParams& p, double mean_speed_mps, do
 StepRecord advance(const VehicleParams& p, VehicleState& s, const SampledCycle& cycle, const Measurement& m,
                    const Command& c);
 
+// Why the plant delivered `delivered` for a command of `commanded` (advance() changes
+// the mode only where the command cannot be carried out): "" when they are the same,
+// "clutch_speed" when the clutched engine speed is outside idle..maximum (parallel and
+// engine only then run as series).
+const char* mode_override_reason(Mode commanded, Mode delivered);
+
 // Engine speed when clutched to the front wheels at a road speed.
 inline double clutched_engine_speed_radps(const VehicleParams& p, double speed_mps) {
   return speed_mps / p.wheel_radius_m * p.engine_to_wheel_ratio;

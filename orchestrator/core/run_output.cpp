@@ -23,7 +23,8 @@ results::RunSummary run_in_process(const LoadedScenario& scenario, const std::st
   SummaryBuilder summary(scenario.spec.name(), cycle.name, scenario.spec.controller().name(), dt_s);
   const bool write_files = !out_dir.empty();
   const bool trace_on = write_files && scenario.spec.output().write_trace();
-  TraceWriter trace(cycle.step_ns, scenario.spec.output().trace_every_n_steps(), trace_on ? cycle.steps : 0);
+  TraceWriter trace(cycle.step_ns, scenario.spec.output().trace_every_n_steps(), trace_on ? cycle.steps : 0,
+                    scenario.spec.output().controller_signals());
   std::vector<StepObserver*> observers{&summary};
   if (trace_on) observers.push_back(&trace);
   run_steps(sim, cycle, observers, progress, progress_every);

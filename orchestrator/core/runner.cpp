@@ -31,7 +31,10 @@ StepRecord step(Simulation& sim, const SampledCycle& cycle, uint64_t k, const st
   const Measurement m = measure(sim.params, sim.state, cycle, k);
   const Command c = sim.manager->update(m);
   const StepRecord r = advance(sim.params, sim.state, cycle, m, c);
-  for (auto* o : observers) o->on_step(m, c, r);
+  for (auto* o : observers) {
+    o->on_signals(sim.manager->signals());
+    o->on_step(m, c, r);
+  }
   if (applied != nullptr) *applied = c;
   return r;
 }

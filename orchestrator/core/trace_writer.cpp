@@ -1,6 +1,7 @@
 #include "orchestrator/core/trace_writer.h"
 
 #include <charconv>
+#include <cmath>
 #include <cinttypes>
 #include <cstdio>
 #include "plant/common/units.h"
@@ -19,10 +20,19 @@ const char* TraceWriter::header() {
          "co_rate_mgps,nox_rate_mgps\n";
 }
 
-TraceWriter::TraceWriter(uint64_t step_ns, uint64_t every_n_steps, uint64_t expected_steps)
-    : step_ns_(step_ns), every_(every_n_steps) {
-  text_.reserve(kBytesPerRow * (expected_steps / every_n_steps + 2));
+const char* TraceWriter::signal_header() {
+  return "chosen_mode,mode_override,soc_forecast_pct,activation_ev,activation_series,activation_parallel,"
+         "activation_engine,equivalence_factor,candidate_cost_g,planned_soc_pct\n";
+}
+
+TraceWriter::TraceWriter(uint64_t step_ns, uint64_t every_n_steps, uint64_t expected_steps, bool controller_signals)
+    : step_ns_(step_ns), every_(every_n_steps), controller_signals_(controller_signals) {
+  text_.reserve((controller_signals ? 2 : 1) * kBytesPerRow * (expected_steps / every_n_steps + 2));
   text_ += header();
+  if (controller_signals_) {
+    text_.back() = ',';
+    text_ += signal_header();
+  }
 }
 
 namespace {
@@ -40,9 +50,18 @@ void append_u(std::string& out, uint64_t v) {
   const auto r = std::to_chars(buffer, buffer + sizeof buffer, v);
   out.append(buffer, static_cast<size_t>(r.ptr - buffer));
 }
+
+// A signal as printf's %.6g, or an empty cell when the manager has none.
+void append_signal(std::string& out, double v) {
+  if (std::isnan(v)) {
+    out += ',';
+  } else {
+    append_g(out, v, 6);
+  }
+}
 }  // namespace
 
-void TraceWriter::on_step(const Measurement& m, const Command&, const StepRecord& r) {
+void TraceWriter::on_step(const Measurement& m, const Command& c, const StepRecord& r) {
   cumulative_fuel_g_ += r.fuel_g;
   const uint64_t k1 = m.step + 1;
   if (k1 % every_ != 0) return;
@@ -73,6 +92,17 @@ void TraceWriter::on_step(const Measurement& m, const Command&, const StepRecord
   append_g(text_, r.fuel_g / dt_s, 6);
   append_g(text_, cumulative_fuel_g_, 9);
   for (double v : {r.co2_g / dt_s, r.hc_g / dt_s * 1e3, r.co_g / dt_s * 1e3, r.nox_g / dt_s * 1e3}) append_g(text_, v, 6);
+  if (controller_signals_) {
+    text_ += mode_name(c.mode);
+    text_ += ',';
+    text_ += mode_override_reason(c.mode, r.mode);
+    text_ += ',';
+    append_signal(text_, signals_.soc_forecast_pct);
+    for (double a : signals_.mode_activation) append_signal(text_, a);
+    for (double v : {signals_.equivalence_factor, signals_.candidate_cost_g, signals_.planned_soc_pct}) {
+      append_signal(text_, v);
+    }
+  }
   text_.back() = '\n';
 }
 

@@ -10,15 +10,22 @@ namespace phevsim {
 
 class TraceWriter final : public StepObserver {
  public:
-  // Keeps one row every `every_n_steps` steps; `expected_steps` sizes the buffer.
-  TraceWriter(uint64_t step_ns, uint64_t every_n_steps, uint64_t expected_steps);
+  // Keeps one row every `every_n_steps` steps; `expected_steps` sizes the buffer. With
+  // `controller_signals` each row also has the manager's signals (signal_header()).
+  TraceWriter(uint64_t step_ns, uint64_t every_n_steps, uint64_t expected_steps, bool controller_signals = false);
+  void on_signals(const ControllerSignals& signals) override { signals_ = signals; }
   void on_step(const Measurement& m, const Command& c, const StepRecord& r) override;
   const std::string& csv() const { return text_; }
   static const char* header();
+  // The columns controller_signals adds after header()'s; an empty cell is a signal
+  // the manager does not have.
+  static const char* signal_header();
 
  private:
   uint64_t step_ns_;
   uint64_t every_;
+  bool controller_signals_;
+  ControllerSignals signals_;
   double cumulative_fuel_g_ = 0;
   std::string text_;
 };
