@@ -1,6 +1,7 @@
 #include "controller/ecms.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 
 #include "plant/common/units.h"
@@ -78,7 +79,9 @@ Command EcmsManager::update(const Measurement& m) {
   s_ = std::max(0.0,
                 params_.initial_equivalence_factor + params_.soc_feedback_gain * (soc_ref_pct - m.soc_pct) / kPercent);
   signals_.equivalence_factor = s_;
-  return best_command(m, s_, dt_s_, &signals_.candidate_cost_g);
+  const Command best = best_command(m, s_, dt_s_, &signals_.candidate_cost_g);
+  if (!std::isfinite(signals_.candidate_cost_g)) signals_.candidate_cost_g = kNoSignal;  // no candidate at all
+  return best;
 }
 
 }  // namespace phevsim

@@ -23,6 +23,7 @@ struct HostedController {
   }
   LoadedScenario scenario;  // sim.trip.route points into it: never moved
   Simulation sim;
+  bool signals_on = scenario.spec.output().controller_signals();
   uint64_t next_k = 0;
   bool ready = false;
 };
@@ -34,6 +35,7 @@ class ControllerService {
         control_(node_.reader<dds::ScenarioControlPubSubType>(topic::kScenarioControl, TopicKind::kState)),
         measurement_(node_.reader<dds::VehicleMeasurementPubSubType>(topic::kVehicleMeasurement, TopicKind::kStep)),
         command_(node_.writer<dds::ControlCommandPubSubType>(topic::kControlCommand, TopicKind::kStep)),
+        signals_(node_.writer<dds::ControllerSignalsPubSubType>(topic::kControllerSignals, TopicKind::kLog)),
         status_writer_(node_.writer<dds::ServiceStatusPubSubType>(topic::kServiceStatus, TopicKind::kState)),
         status_(status_writer_, dds::ROLE_CONTROLLER, "controller") {}
 
@@ -64,6 +66,7 @@ class ControllerService {
         status_.report(id, c.k(), dds::STATE_STOPPED, "");
         status_.forget(id);
         forget_instance(command_, id);
+        forget_instance(signals_, id);
       }
     }
   }
@@ -91,6 +94,13 @@ class ControllerService {
       to_dds(c, h.next_k, command_out_);
       command_out_.scenario_id(id);
       if (!command_.write(command_out_)) status_.report(id, h.next_k, dds::STATE_FAILED, "cannot publish Command");
+      if (h.signals_on) {
+        to_dds(h.sim.manager->signals(), h.next_k, signals_out_);
+        signals_out_.scenario_id(id);
+        if (!signals_.write(signals_out_)) {
+          status_.report(id, h.next_k, dds::STATE_FAILED, "cannot publish ControllerSignals");
+        }
+      }
       ++h.next_k;
     }
   }
@@ -108,12 +118,14 @@ class ControllerService {
   Reader<dds::ScenarioControl>& control_;
   Reader<dds::VehicleMeasurement>& measurement_;
   Writer<dds::ControlCommand>& command_;
+  Writer<dds::ControllerSignals>& signals_;
   Writer<dds::ServiceStatus>& status_writer_;
   StatusReporter status_;
   std::map<std::string, std::unique_ptr<HostedController>> hosted_;
   std::vector<dds::ScenarioControl> controls_;
   std::vector<dds::VehicleMeasurement> measurements_;
   dds::ControlCommand command_out_;
+  dds::ControllerSignals signals_out_;
 };
 
 }  // namespace

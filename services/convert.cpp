@@ -49,6 +49,41 @@ double peak_torque_Nm(const EngineParams& engine) {
 
 }  // namespace
 
+void to_dds(const ControllerSignals& s, uint64_t k, dds::ControllerSignals& out) {
+  out.k(k);
+  out.soc_forecast_pct(s.soc_forecast_pct);
+  out.activation_ev(s.mode_activation[static_cast<int>(Mode::kEv)]);
+  out.activation_series(s.mode_activation[static_cast<int>(Mode::kSeries)]);
+  out.activation_parallel(s.mode_activation[static_cast<int>(Mode::kParallel)]);
+  out.activation_engine(s.mode_activation[static_cast<int>(Mode::kEngine)]);
+  out.equivalence_factor(s.equivalence_factor);
+  out.candidate_cost_g(s.candidate_cost_g);
+  out.planned_soc_pct(s.planned_soc_pct);
+}
+
+ControllerSignals from_dds(const dds::ControllerSignals& in) {
+  ControllerSignals s;
+  s.soc_forecast_pct = in.soc_forecast_pct();
+  s.mode_activation[static_cast<int>(Mode::kEv)] = in.activation_ev();
+  s.mode_activation[static_cast<int>(Mode::kSeries)] = in.activation_series();
+  s.mode_activation[static_cast<int>(Mode::kParallel)] = in.activation_parallel();
+  s.mode_activation[static_cast<int>(Mode::kEngine)] = in.activation_engine();
+  s.equivalence_factor = in.equivalence_factor();
+  s.candidate_cost_g = in.candidate_cost_g();
+  s.planned_soc_pct = in.planned_soc_pct();
+  return s;
+}
+
+std::string check_signals(const dds::ControllerSignals& s) {
+  for (double a : {s.activation_ev(), s.activation_series(), s.activation_parallel(), s.activation_engine()}) {
+    if (!std::isnan(a) && !(a >= 0.0 && a <= 1.0)) return "an activation " + std::to_string(a) + " outside 0..1";
+  }
+  for (double v : {s.soc_forecast_pct(), s.equivalence_factor(), s.candidate_cost_g(), s.planned_soc_pct()}) {
+    if (std::isinf(v)) return "a signal is infinite";
+  }
+  return "";
+}
+
 void to_dds(const Measurement& m, dds::VehicleMeasurement& out) {
   out.k(m.step);
   out.time_ns(m.time_ns);

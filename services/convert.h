@@ -6,6 +6,7 @@
 #include <cstdint>
 #include <string>
 
+#include "controller/energy_manager.h"
 #include "phevsim_dds.h"
 #include "plant/vehicle.h"
 #include "scenario.pb.h"
@@ -21,6 +22,8 @@ void to_dds(uint64_t k, uint64_t time_ns, const Command& c, const StepRecord& r,
             dds::StepDone& out);
 StepRecord record_from_dds(const dds::StepDone& in);
 Command command_from_dds(const dds::StepDone& in);
+void to_dds(const ControllerSignals& s, uint64_t k, dds::ControllerSignals& out);
+ControllerSignals from_dds(const dds::ControllerSignals& in);
 
 // Validation on receipt: "" when the sample may be used, else what is wrong. Step
 // numbers are checked by the receiver, which knows the step it expects.
@@ -31,6 +34,8 @@ std::string check_measurement(const dds::VehicleMeasurement& m);
 // (beyond that no sane controller asked for it; the plant limits everything inside).
 constexpr double kSetPointRangeFactor = 2.0;
 std::string check_command(const dds::ControlCommand& c, const EngineParams& engine);
+// Signals: each a number or NaN (not available), activations in 0..1.
+std::string check_signals(const dds::ControllerSignals& s);
 // A step result: known modes and every number finite.
 std::string check_step_done(const dds::StepDone& s);
 

@@ -56,6 +56,7 @@ constexpr const char* kTick = "phevsim/tick";
 constexpr const char* kVehicleMeasurement = "phevsim/vehicle_measurement";
 constexpr const char* kControlCommand = "phevsim/control_command";
 constexpr const char* kStepDone = "phevsim/step_done";
+constexpr const char* kControllerSignals = "phevsim/controller_signals";
 constexpr const char* kScenarioSummary = "phevsim/scenario_summary";
 // Farms (docs/farms.md).
 constexpr const char* kWorkerStatus = "phevsim/worker_status";

@@ -37,11 +37,12 @@ struct HostedLog {
         initial_state(make_vehicle_state(params, scenario.spec)),
         write_files(write),
         trace_on(write_files && scenario.spec.output().write_trace()),
+        signals_on(trace_on && scenario.spec.output().controller_signals()),
         output_dir(std::move(out_dir)),
         summary(scenario.spec.name(), scenario.sampled.name, scenario.spec.controller().name(),
                 static_cast<double>(scenario.sampled.step_ns) * 1e-9),
         trace(scenario.sampled.step_ns, scenario.spec.output().trace_every_n_steps(),
-              trace_on ? scenario.sampled.steps : 0),
+              trace_on ? scenario.sampled.steps : 0, signals_on),
         final_state(initial_state),
         attempt(attempt_number) {
     summary.on_start(params, initial_state);
@@ -52,6 +53,7 @@ struct HostedLog {
   VehicleState initial_state;
   bool write_files;
   bool trace_on;
+  bool signals_on;  // the trace has the controller's signals: each step waits for its ControllerSignals
   std::string output_dir;
   SummaryBuilder summary;
   TraceWriter trace;
@@ -60,6 +62,9 @@ struct HostedLog {
   uint64_t next_k = 0;
   bool ready = false;
   bool finished = false;
+  // With signals_on: steps and signals received and not yet logged, in step order.
+  std::deque<dds::StepDone> waiting_steps;
+  std::deque<dds::ControllerSignals> waiting_signals;
 };
 
 class LoggerService {
@@ -68,6 +73,7 @@ class LoggerService {
       : node_(o.domain_id, "logger", o.group),
         control_(node_.reader<dds::ScenarioControlPubSubType>(topic::kScenarioControl, TopicKind::kState)),
         done_(node_.reader<dds::StepDonePubSubType>(topic::kStepDone, TopicKind::kLog)),
+        signals_(node_.reader<dds::ControllerSignalsPubSubType>(topic::kControllerSignals, TopicKind::kLog)),
         assignments_(node_.reader<dds::LaneAssignmentPubSubType>(topic::kLaneAssignment, TopicKind::kLog)),
         batches_(node_.reader<dds::StepBatchPubSubType>(topic::kStepBatch, TopicKind::kBatch)),
         progress_(node_.writer<dds::LoggerProgressPubSubType>(topic::kLoggerProgress, TopicKind::kStep)),
@@ -79,6 +85,7 @@ class LoggerService {
     while (!stop_requested()) {
       node_.inbox().wait_for(std::chrono::milliseconds(kPollPeriod_ms));
       handle_controls();
+      handle_signals();
       handle_steps();
       handle_assignments();
       // After new batches, and every poll period while farm scenarios are held (the
@@ -122,15 +129,55 @@ class LoggerService {
         continue;
       }
       HostedLog& h = *it->second;
+      const uint64_t expected = h.next_k + h.waiting_steps.size();
       std::string wrong = check_step_done(s);
-      if (wrong.empty() && (h.finished || s.k() != h.next_k)) {
-        wrong = "wrong step, the logger expects step " + std::to_string(h.next_k);
+      if (wrong.empty() && (h.finished || s.k() != expected)) {
+        wrong = "wrong step, the logger expects step " + std::to_string(expected);
       }
       if (!wrong.empty()) {
         status_.reject(id, s.k(), "StepDone(" + std::to_string(s.k()) + "): " + wrong);
         continue;
       }
-      if (log_step(s, h)) finish(id, h);
+      if (!h.signals_on) {
+        if (log_step(s, h)) finish(id, h);
+        continue;
+      }
+      h.waiting_steps.push_back(s);
+      log_waiting(id, h);
+    }
+  }
+
+  // ControllerSignals of the scenarios whose trace has them: joined with their steps.
+  void handle_signals() {
+    signals_in_.clear();
+    signals_.drain(signals_in_);
+    for (const auto& s : signals_in_) {
+      const std::string id = id_of(s);
+      auto it = hosted_.find(id);
+      if (it == hosted_.end() || !it->second->signals_on) continue;  // not this logger's, or not in its trace
+      HostedLog& h = *it->second;
+      const uint64_t expected = h.next_k + h.waiting_signals.size();
+      std::string wrong = check_signals(s);
+      if (wrong.empty() && (h.finished || s.k() != expected)) {
+        wrong = "wrong step, the logger expects step " + std::to_string(expected);
+      }
+      if (!wrong.empty()) {
+        status_.reject(id, s.k(), "ControllerSignals(" + std::to_string(s.k()) + "): " + wrong);
+        continue;
+      }
+      h.waiting_signals.push_back(s);
+      log_waiting(id, h);
+    }
+  }
+
+  // Logs every step whose signals are in as well (both queues hold steps from next_k on).
+  void log_waiting(const std::string& id, HostedLog& h) {
+    while (!h.finished && !h.waiting_steps.empty() && !h.waiting_signals.empty()) {
+      h.trace.on_signals(from_dds(h.waiting_signals.front()));
+      const bool last = log_step(h.waiting_steps.front(), h);
+      h.waiting_steps.pop_front();
+      h.waiting_signals.pop_front();
+      if (last) finish(id, h);
     }
   }
 
@@ -290,6 +337,7 @@ class LoggerService {
   Node node_;
   Reader<dds::ScenarioControl>& control_;
   Reader<dds::StepDone>& done_;
+  Reader<dds::ControllerSignals>& signals_;
   Reader<dds::LaneAssignment>& assignments_;
   Reader<dds::StepBatch>& batches_;
   Writer<dds::LoggerProgress>& progress_;
@@ -299,6 +347,7 @@ class LoggerService {
   std::map<std::string, std::unique_ptr<HostedLog>> hosted_;
   std::vector<dds::ScenarioControl> controls_;
   std::vector<dds::StepDone> steps_;
+  std::vector<dds::ControllerSignals> signals_in_;
   std::map<std::string, std::unique_ptr<HostedLog>> farm_logs_;
   std::map<std::string, std::vector<dds::StepBatch>> early_;
   std::vector<dds::LaneAssignment> assignments_in_;

@@ -106,6 +106,9 @@ TEST(FarmSpec, BadFarmsAreRejectedNamingTheFieldBeforeAnythingRuns) {
   EXPECT_THAT(error_of(dir, "sweep { field: \"initial_soc_pct\" range { from: 10 to: 5 step: 1 } }\n"), HasSubstr("below"));
   EXPECT_THAT(error_of(dir, "sweep { field: \"initial_soc_pct\" }\n"), HasSubstr("no values"));
   EXPECT_THAT(error_of(dir, "steps_per_exchange: 1000\n"), HasSubstr("steps_per_exchange"));
+  // Batches carry no controller signals: said before anything runs, not a trace without them.
+  EXPECT_THAT(error_of(dir, "sweep { field: \"output.controller_signals\" values: [\"true\"] }\n"),
+              AllOf(HasSubstr("controller_signals"), HasSubstr("phevsim run")));
 }
 
 TEST(FarmSpec, SetScenarioFieldAcceptsStringsWithOrWithoutQuotes) {

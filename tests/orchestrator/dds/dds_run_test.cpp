@@ -94,6 +94,25 @@ TEST_P(DdsBitIdentical, TraceAndSummaryEqualTheInProcessRun) {
 INSTANTIATE_TEST_SUITE_P(EveryController, DdsBitIdentical, ::testing::ValuesIn(energy_manager_names()),
                          [](const ::testing::TestParamInfo<std::string>& info) { return info.param; });
 
+// The controller's signals (output.controller_signals) travel on their own topic and
+// the logger joins them with their steps: the trace over DDS equals the in-process one.
+TEST(DdsRun, ControllerSignalsInTheTraceEqualTheInProcessRun) {
+  TempDir dir;
+  for (const std::string controller : {"fuzzy_ml", "ecms"}) {
+    const std::string scenario = dir.write(
+        controller + "_signals.pbtxt", "name: \"" + controller + "_signals\"\nvehicle_file: \"" + vehicle_file() +
+                                           "\"\ncycle { library: \"udds\" }\ninitial_soc_pct: 30\ncontroller { name: \"" +
+                                           controller + "\" }\noutput { controller_signals: true }\n");
+    const std::string a = dir.file(controller + "/in_process"), b = dir.file(controller + "/dds");
+    const RunResult ref = run_phevsim({"run", scenario, "--in-process", "--quiet", "--out", a});
+    ASSERT_EQ(ref.status, 0) << "in process: " << ref.err;
+    const RunResult dds = run_phevsim({"run", scenario, "--quiet", "--out", b});
+    ASSERT_EQ(dds.status, 0) << "over DDS: " << dds.err;
+    expect_same_files(a, b, controller + " with signals");
+    EXPECT_THAT(read_text(b + "/trace.csv"), HasSubstr("chosen_mode,mode_override,soc_forecast_pct"));
+  }
+}
+
 // Services started by hand serve several scenarios one after the other (--attach).
 TEST(DdsRun, AttachedServicesServeSeveralRuns) {
   TempDir dir;
