@@ -27,6 +27,9 @@ constexpr int kEdgeBisections = 30;
 constexpr double kFollowForceTolerance_N = 1.0;
 constexpr double kPercent = 100.0;
 constexpr double kKilo = 1e3;
+// Spacing of the battery tables over temperature (OCV, resistance and limits are
+// interpolated linearly between levels), K.
+constexpr double kTemperatureTableStep_K = 1.0;
 
 std::string format(const char* pattern, double a, double b = 0, double c = 0, double d = 0) {
   char buffer[256];
@@ -184,13 +187,26 @@ DpSolution solve_dp(const DpModel& model, const DpGrid& grid, double terminal_mi
     for (std::size_t u = 0; u < U; ++u) {
       if (!std::isfinite(candidate[u])) continue;
       double x = candidate[u];
-      bool ok = true;
-      for (int it = 0; it < kBoundaryIterations && ok; ++it) {
+      double feasible_x = start;  // the control is feasible here (evaluated above)
+      for (int it = 0; it < kBoundaryIterations; ++it) {
         model.evaluate(k, x, cost2.data(), next2.data());
-        ok = std::isfinite(cost2[u]);
-        if (ok) x = std::max(floor_x, x - (next2[u] - target));
+        if (!std::isfinite(cost2[u])) {
+          // The fixed point fell where this control is infeasible (e.g. next to the SOC
+          // floor, where the pack's discharge limit vanishes but the auxiliaries draw):
+          // the control's own lower edge, between x and the last feasible state, is the
+          // candidate if the control still reaches the target from there.
+          double lo = x, hi = feasible_x;
+          for (int b = 0; b < kEdgeBisections; ++b) {
+            const double mid = 0.5 * (lo + hi);
+            model.evaluate(k, mid, cost2.data(), next2.data());
+            (std::isfinite(cost2[u]) ? hi : lo) = mid;
+          }
+          x = hi;
+          break;
+        }
+        feasible_x = x;
+        x = std::max(floor_x, x - (next2[u] - target));
       }
-      if (!ok) continue;
       model.evaluate(k, x, cost2.data(), next2.data());
       if (std::isfinite(cost2[u]) && next2[u] >= target - tol && x <= grid.x_max + tol) edge = std::min(edge, x);
     }
@@ -233,8 +249,38 @@ std::size_t dp_best_control(const DpModel& model, const DpSolution& solution, st
 
 // ---------------------------------------------------------------- vehicle model
 
+namespace {
+
+// Quasi-static battery at a SOC and temperature: relaxed RC branches, no hysteresis, the
+// given state of health. The resistance is the instantaneous one (connection + ohmic +
+// charge transfer): the diffusion branches (time constants 20-45 s in the cell table)
+// low-pass the current, and over a charge-sustaining trip, whose mean current is near
+// zero, they add little loss. Counting their resistance as DC made the DP overestimate
+// the plant's fuel by 0.5-1 %, without it the error is 0.1-0.2 %
+// (docs/dynamic-programming.md).
+VehicleDpModel::BatteryPoint battery_point(const VehicleParams& p, const BatteryState& battery, double soc_frac,
+                                           double temperature_K, double dt_s) {
+  const BatteryParams& b = p.battery;
+  const double ns = b.series_cells, series_over_parallel = ns / b.parallel_cells;
+  BatteryState st = battery;
+  st.soc_frac = soc_frac;
+  st.temperature_K = temperature_K;
+  st.diffusion_V.fill(0.0);
+  st.hysteresis_V = 0.0;
+  const BatteryLimits lim = battery_limits(b, st, dt_s);
+  VehicleDpModel::BatteryPoint bp;
+  bp.ocv_V = ns * b.cell_ocv_V(soc_frac, temperature_K);
+  const double r_ohm = b.cell_r_ohm_ohm(soc_frac, temperature_K) * st.resistance_factor;
+  bp.resistance_ohm = b.connection_resistance_ohm + series_over_parallel * r_ohm * (1.0 + b.charge_transfer_fraction);
+  bp.max_discharge_W = lim.max_discharge_power_W;
+  bp.max_charge_W = lim.max_charge_power_W;
+  return bp;
+}
+
+}  // namespace
+
 VehicleDpModel::VehicleDpModel(const VehicleParams& p, const SampledCycle& route, const DpOptions& o,
-                               const BatteryState& battery)
+                               const BatteryState& battery, const std::vector<double>* temperature_K)
     : vehicle_(p), options_(o) {
   if (route.steps == 0 || route.step_ns == 0) throw Error(ErrorCode::kConfig, "dp: the route has no steps");
   if (!(o.dp_step_s > 0) || !(o.soc_resolution_pct > 0)) {
@@ -274,22 +320,28 @@ VehicleDpModel::VehicleDpModel(const VehicleParams& p, const SampledCycle& route
   // DP overestimate the plant's fuel by 0.5-1 %, without it the error is 0.1-0.2 %
   // (docs/dynamic-programming.md).
   battery_grid_ = soc_grid();
-  const BatteryParams& b = p.battery;
-  const double ns = b.series_cells, series_over_parallel = ns / b.parallel_cells;
-  for (std::size_t i = 0; i < battery_grid_.points(); ++i) {
-    BatteryState st = battery;
-    st.soc_frac = battery_grid_.x(i) / kPercent;
-    st.diffusion_V.fill(0.0);
-    st.hysteresis_V = 0.0;
-    const BatteryLimits lim = battery_limits(b, st, plant_dt_s_);
-    const double T = st.temperature_K;
-    BatteryPoint bp;
-    bp.ocv_V = ns * b.cell_ocv_V(st.soc_frac, T);
-    const double r_ohm = b.cell_r_ohm_ohm(st.soc_frac, T) * st.resistance_factor;
-    bp.resistance_ohm = b.connection_resistance_ohm + series_over_parallel * r_ohm * (1.0 + b.charge_transfer_fraction);
-    bp.max_discharge_W = lim.max_discharge_power_W;
-    bp.max_charge_W = lim.max_charge_power_W;
-    battery_table_.push_back(bp);
+  // The battery temperature of each DP step: the predicted trajectory when given
+  // (solve_trip_dp: the plant's thermal model along the first solution), else the start.
+  const std::size_t route_dp_steps = (route.steps + substeps_ - 1) / substeps_;
+  step_temperature_K_.assign(route_dp_steps, battery.temperature_K);
+  if (temperature_K != nullptr) {
+    if (temperature_K->size() != route_dp_steps) {
+      throw Error(ErrorCode::kConfig, "dp: the temperature trajectory has " + std::to_string(temperature_K->size()) +
+                                          " values for " + std::to_string(route_dp_steps) + " DP steps");
+    }
+    step_temperature_K_ = *temperature_K;
+  }
+  const auto [t_lo, t_hi] = std::minmax_element(step_temperature_K_.begin(), step_temperature_K_.end());
+  temperature_min_K_ = std::floor(*t_lo / kTemperatureTableStep_K) * kTemperatureTableStep_K;
+  temperature_levels_ =
+      static_cast<std::size_t>(std::ceil((*t_hi - temperature_min_K_) / kTemperatureTableStep_K - 1e-9)) + 1;
+  const std::size_t points = battery_grid_.points();
+  for (std::size_t t = 0; t < temperature_levels_; ++t) {
+    for (std::size_t i = 0; i < points; ++i) {
+      battery_table_.push_back(battery_point(p, battery, battery_grid_.x(i) / kPercent,
+                                             temperature_min_K_ + kTemperatureTableStep_K * static_cast<double>(t),
+                                             plant_dt_s_));
+    }
   }
 
   // Everything that does not depend on the SOC, per DP step and control.
@@ -385,23 +437,38 @@ DpGrid VehicleDpModel::soc_grid() const {
   return g;
 }
 
-VehicleDpModel::BatteryPoint VehicleDpModel::battery_at(double soc_pct) const {
-  const std::size_t n = battery_table_.size();
+VehicleDpModel::BatteryPoint VehicleDpModel::battery_at(std::size_t step, double soc_pct) const {
+  const std::size_t n = battery_grid_.points();
   const double pos = std::clamp((soc_pct - battery_grid_.x_min) / battery_grid_.dx, 0.0, static_cast<double>(n - 1));
   const std::size_t i = std::min(static_cast<std::size_t>(pos), n - 2);
   const double w = pos - static_cast<double>(i);
-  const BatteryPoint& a = battery_table_[i];
-  const BatteryPoint& b = battery_table_[i + 1];
-  BatteryPoint r;
-  r.ocv_V = a.ocv_V + w * (b.ocv_V - a.ocv_V);
-  r.resistance_ohm = a.resistance_ohm + w * (b.resistance_ohm - a.resistance_ohm);
-  r.max_discharge_W = a.max_discharge_W + w * (b.max_discharge_W - a.max_discharge_W);
-  r.max_charge_W = a.max_charge_W + w * (b.max_charge_W - a.max_charge_W);
+  const double tpos = std::clamp((step_temperature_K_[step] - temperature_min_K_) / kTemperatureTableStep_K, 0.0,
+                                 static_cast<double>(temperature_levels_ - 1));
+  const std::size_t t = temperature_levels_ > 1 ? std::min(static_cast<std::size_t>(tpos), temperature_levels_ - 2) : 0;
+  const double wt = temperature_levels_ > 1 ? tpos - static_cast<double>(t) : 0.0;
+  auto at = [&](std::size_t level) {
+    const BatteryPoint& a = battery_table_[level * n + i];
+    const BatteryPoint& b = battery_table_[level * n + i + 1];
+    BatteryPoint r;
+    r.ocv_V = a.ocv_V + w * (b.ocv_V - a.ocv_V);
+    r.resistance_ohm = a.resistance_ohm + w * (b.resistance_ohm - a.resistance_ohm);
+    r.max_discharge_W = a.max_discharge_W + w * (b.max_discharge_W - a.max_discharge_W);
+    r.max_charge_W = a.max_charge_W + w * (b.max_charge_W - a.max_charge_W);
+    return r;
+  };
+  BatteryPoint r = at(t);
+  if (wt > 0) {
+    const BatteryPoint h = at(t + 1);
+    r.ocv_V += wt * (h.ocv_V - r.ocv_V);
+    r.resistance_ohm += wt * (h.resistance_ohm - r.resistance_ohm);
+    r.max_discharge_W += wt * (h.max_discharge_W - r.max_discharge_W);
+    r.max_charge_W += wt * (h.max_charge_W - r.max_charge_W);
+  }
   return r;
 }
 
 void VehicleDpModel::evaluate(std::size_t step, double soc_pct, double* cost, double* next_soc_pct) const {
-  const BatteryPoint b = battery_at(soc_pct);
+  const BatteryPoint b = battery_at(step, soc_pct);
   const int n = step_substeps_[step];
   const double e = b.ocv_V, r = b.resistance_ohm;
   const double soc_per_As = -kPercent * plant_dt_s_ / capacity_As_;  // % per (A x plant step)
@@ -456,7 +523,7 @@ const char* VehicleDpModel::control_name(std::size_t control) const {
 
 // ---------------------------------------------------------------- a solved trip
 
-DpEstimate DpTrip::estimate(bool value_function_replay) const {
+DpEstimate DpTrip::estimate(bool value_function_replay, std::vector<uint8_t>* controls) const {
   DpEstimate e;
   const VehicleDpModel& m = *model;
   std::vector<double> cost(m.controls()), next(m.controls());
@@ -475,6 +542,7 @@ DpEstimate DpTrip::estimate(bool value_function_replay) const {
       e.fuel_g = kDpInfinity;
       break;
     }
+    if (controls) controls->push_back(static_cast<uint8_t>(u));
     if (d == 0 && u != VehicleDpModel::kEvControl) {
       e.fuel_g += m.start_fuel_g();
       ++e.engine_starts;
@@ -485,6 +553,23 @@ DpEstimate DpTrip::estimate(bool value_function_replay) const {
   }
   e.final_soc_pct = x;
   return e;
+}
+
+std::vector<double> predicted_temperature_K(const DpTrip& trip, const VehicleParams& vehicle,
+                                            const BatteryState& start) {
+  const VehicleDpModel& m = *trip.model;
+  std::vector<uint8_t> controls;
+  trip.estimate(true, &controls);
+  std::vector<double> temperature(m.steps(), start.temperature_K);
+  BatteryState b = start;
+  const double dt_s = m.plant_dt_s();
+  for (std::size_t k = 0; k < m.steps(); ++k) {
+    temperature[k] = b.temperature_K;
+    // Past the last control the model reached (an infeasible replay): the last power.
+    const std::size_t u = k < controls.size() ? controls[k] : (controls.empty() ? 0 : controls.back());
+    for (int s = 0; s < m.substeps(k); ++s) battery_step(vehicle.battery, b, m.mean_power_W(k, u), vehicle.ambient_K, dt_s);
+  }
+  return temperature;
 }
 
 DpTrip solve_trip_dp(const VehicleParams& vehicle, const SampledCycle& route, const DpOptions& options,
@@ -499,6 +584,14 @@ DpTrip solve_trip_dp(const VehicleParams& vehicle, const SampledCycle& route, co
                                            terminal_min_soc_pct, grid.x_max));
   }
   trip.solution = solve_dp(*trip.model, grid, terminal_min_soc_pct);
+  for (int pass = 0; pass < options.thermal_passes && std::isfinite(trip.solution.value_at(0, 0, trip.initial_soc_pct));
+       ++pass) {
+    // The battery warms (or cools) along the trip: solve again with the temperature the
+    // plant's thermal model predicts along the solution just found.
+    const std::vector<double> temperature = predicted_temperature_K(trip, vehicle, battery);
+    trip.model = std::make_unique<VehicleDpModel>(vehicle, route, options, battery, &temperature);
+    trip.solution = solve_dp(*trip.model, grid, terminal_min_soc_pct);
+  }
   if (!std::isfinite(trip.solution.value_at(0, 0, trip.initial_soc_pct))) {
     throw Error(ErrorCode::kRuntime,
                 format("dp: infeasible: a final SOC of %.2f %% cannot be reached from the initial SOC %.2f %% over the "

@@ -114,6 +114,9 @@ struct DpOptions {
   int parallel_torque_levels = 24;
   double nox_weight_g_fuel_per_g = 0;
   bool replay_with_value_function = true;
+  // Solves again with the battery temperature the plant's thermal model predicts along
+  // the previous solution (0: the start temperature throughout).
+  int thermal_passes = 1;
 };
 
 // The vehicle over a route as a DpModel. Built once (allocates); evaluate() is cheap
@@ -144,8 +147,10 @@ class VehicleDpModel final : public DpModel {
   // `battery` gives temperature and state of health (its SOC is not used). Throws
   // Error(kConfig) for options that do not fit the route, Error(kRuntime) naming the time,
   // speed and demand when some DP step has no control that follows the trace.
+  // `temperature_K` (may be null: the battery's temperature throughout) is the battery
+  // temperature of each DP step, steps() values.
   VehicleDpModel(const VehicleParams& vehicle, const SampledCycle& route, const DpOptions& options,
-                 const BatteryState& battery);
+                 const BatteryState& battery, const std::vector<double>* temperature_K = nullptr);
 
   std::size_t steps() const override { return dp_steps_; }
   std::size_t controls() const override { return controls_; }
@@ -162,11 +167,23 @@ class VehicleDpModel final : public DpModel {
   double fuel_g(std::size_t step, std::size_t control) const { return data_[step * controls_ + control].fuel_g; }
   double start_fuel_g() const { return start_fuel_g_; }
   std::size_t plant_steps_per_dp_step() const { return substeps_; }
+  // Plant steps in DP step `step` (the last may be short), and their length, s.
+  int substeps(std::size_t step) const { return step_substeps_[step]; }
+  double plant_dt_s() const { return plant_dt_s_; }
+  // Mean battery terminal power of a control over a DP step, W (auxiliaries included).
+  double mean_power_W(std::size_t step, std::size_t control) const { return data_[step * controls_ + control].mean_power_W; }
+  // The battery temperature the model assumes at a DP step, K.
+  double temperature_K(std::size_t step) const { return step_temperature_K_[step]; }
   // The SOC grid the battery window spans at the configured resolution.
   DpGrid soc_grid() const;
   const char* control_name(std::size_t control) const;
 
   static constexpr std::size_t kEvControl = 0;
+
+  // The quasi-static pack at one SOC and temperature.
+  struct BatteryPoint {
+    double ocv_V = 0, resistance_ohm = 0, max_discharge_W = 0, max_charge_W = 0;
+  };
 
  private:
   struct StepControl {
@@ -177,10 +194,7 @@ class VehicleDpModel final : public DpModel {
     double max_power_W = 0;
     double min_power_W = 0;
   };
-  struct BatteryPoint {
-    double ocv_V = 0, resistance_ohm = 0, max_discharge_W = 0, max_charge_W = 0;
-  };
-  BatteryPoint battery_at(double soc_pct) const;
+  BatteryPoint battery_at(std::size_t step, double soc_pct) const;
 
   const VehicleParams& vehicle_;
   DpOptions options_;
@@ -196,8 +210,11 @@ class VehicleDpModel final : public DpModel {
   std::vector<double> parallel_wot_Nm_;     // per DP step
   std::vector<double> clutched_speed_radps_;  // per DP step, at the mean trace speed
   std::vector<Command> series_commands_;    // per series level
-  DpGrid battery_grid_;                     // grid of the battery tables below
-  std::vector<BatteryPoint> battery_table_;
+  DpGrid battery_grid_;                     // SOC grid of the battery tables below
+  std::vector<double> step_temperature_K_;  // per DP step
+  double temperature_min_K_ = 0;            // first temperature level of the tables
+  std::size_t temperature_levels_ = 1;
+  std::vector<BatteryPoint> battery_table_;  // [level * points + soc point]
 };
 
 // A solved trip: the model, its solution, and what the model predicts from a start.
@@ -215,10 +232,18 @@ struct DpTrip {
   double terminal_min_soc_pct = 0;
   // Simulates the model's own (quasi-static) dynamics forward from the start with the
   // replay rule of the options (value function or nearest policy).
-  DpEstimate estimate(bool value_function_replay) const;
+  // `controls` (may be null) receives the control of each step.
+  DpEstimate estimate(bool value_function_replay, std::vector<uint8_t>* controls = nullptr) const;
 };
 
-// Builds the model over `route` and solves it for a final SOC >= terminal_min_soc_pct.
+// The battery temperature at each DP step along the trip's solution (value-function
+// replay of the model) by the plant's own battery model (battery_step(): heat, cooling
+// to the vehicle's ambient), from `start`. K, trip.model->steps() values.
+std::vector<double> predicted_temperature_K(const DpTrip& trip, const VehicleParams& vehicle, const BatteryState& start);
+
+// Builds the model over `route` and solves it for a final SOC >= terminal_min_soc_pct;
+// then options.thermal_passes times again with the battery temperature predicted along
+// the last solution (predicted_temperature_K()).
 // Throws Error(kRuntime) when the route cannot be followed, or the terminal SOC cannot
 // be reached from `battery.soc_frac` (the message names the lowest feasible start).
 DpTrip solve_trip_dp(const VehicleParams& vehicle, const SampledCycle& route, const DpOptions& options,

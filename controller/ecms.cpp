@@ -59,11 +59,25 @@ Command EcmsManager::best_command(const Measurement& m, double s, double dt_s) c
   };
   consider(split_.ev());
   for (const Command& c : series_candidates_) consider(c);
+  // The battery-balanced set-points: when a cold or empty battery leaves only a narrow
+  // window of battery power, no grid level may fall inside it, but these do.
+  const double discharge_W = std::max(0.0, m.max_discharge_power_W);
+  consider(split_.series(m, 0.0));
+  consider(split_.series(m, -m.max_charge_power_W));
+  consider(split_.series(m, discharge_W));
   if (split_.clutch_possible(m)) {
     const double speed = split_.clutched_speed_radps(m);
     const double wot = engine_max_torque_Nm(vehicle_.engine, speed);
     for (double f : parallel_fractions_) consider(Command{Mode::kParallel, speed, f * wot});
+    consider(split_.parallel(m, 0.0));
+    consider(split_.parallel(m, m.max_charge_power_W));
     consider(split_.engine_only(m));
+  }
+  if (!best_feasible && m.wheel_force_demand_N > 0) {
+    // Nothing meets the demand within the battery's limits as asked: what the plant
+    // delivers (limits applied), the least-cost split that meets it, else the one that
+    // comes closest (never the cheapest of the shortfalls).
+    return split_.choose(m, Mode::kSeries, EquivalenceCost{s, 1.0}, m.max_charge_power_W).command;
   }
   return best;
 }

@@ -197,24 +197,28 @@ Command PowerSplit::engine_only(const Measurement& m) const {
   return Command{Mode::kEngine, e.best_speed_radps_of_power_W(power_W), 0};
 }
 
-SplitChoice PowerSplit::choose(const Measurement& m, Mode mode, const EquivalenceCost& cost,
-                               double charge_cap_W) const {
+SplitChoice PowerSplit::choose_in_mode(const Measurement& m, Mode mode, const EquivalenceCost& cost,
+                                       double charge_cap_W) const {
   const double lhv_J_per_g = vehicle_.engine.fuel_lhv_J_per_g;
   SplitChoice best;
-  double best_shortfall_N = std::numeric_limits<double>::infinity();
+  best.shortfall_N = std::numeric_limits<double>::infinity();
   auto consider = [&](const Command& c) {
     const SplitEvaluation e = deliver(m, c, charge_cap_W);
     const double p_W = e.battery_power_W;
     const double valued_W = p_W > 0 ? p_W : p_W * cost.charge_credit;
     const double cost_gps = e.fuel_gps + cost.factor * valued_W / lhv_J_per_g;
     if (e.feasible) {
-      if (!best.found || cost_gps < best.cost_gps) best = SplitChoice{c, e, cost_gps, true};
-    } else if (!best.found && e.shortfall_N < best_shortfall_N) {
+      if (!best.found || cost_gps < best.cost_gps) best = SplitChoice{c, e, cost_gps, true, mode, e.shortfall_N};
+    } else if (!best.found && e.shortfall_N < best.shortfall_N) {
       // No feasible candidate yet: keep the one closest to meeting the demand.
-      best_shortfall_N = e.shortfall_N;
-      best = SplitChoice{c, e, cost_gps, false};
+      best = SplitChoice{c, e, cost_gps, false, mode, e.shortfall_N};
     }
   };
+  // The battery-balanced set-points (series() and parallel() solve for the battery
+  // power, within the Measurement's limits) beside the fixed grids: when the cold or
+  // empty battery leaves only a narrow window of battery power, no grid level may fall
+  // inside it, but these do.
+  const double charge_W = std::clamp(charge_cap_W, 0.0, m.max_charge_power_W);
   switch (mode) {
     case Mode::kEv:
       consider(ev());
@@ -227,12 +231,35 @@ SplitChoice PowerSplit::choose(const Measurement& m, Mode mode, const Equivalenc
         const double speed = clutched_speed_radps(m);
         const double wot = engine_max_torque_Nm(vehicle_.engine, speed);
         for (const double f : parallel_fractions_) consider(Command{Mode::kParallel, speed, f * wot});
+        consider(parallel(m, 0.0));
+        consider(parallel(m, charge_W));
         break;
       }
       [[fallthrough]];  // the plant would deliver series
     case Mode::kSeries:
       for (const Command& c : series_candidates_) consider(c);
+      consider(series(m, 0.0));
+      consider(series(m, -charge_W));
+      consider(series(m, std::max(0.0, m.max_discharge_power_W)));
       break;
+  }
+  return best;
+}
+
+SplitChoice PowerSplit::choose(const Measurement& m, Mode mode, const EquivalenceCost& cost,
+                               double charge_cap_W) const {
+  SplitChoice best = choose_in_mode(m, mode, cost, charge_cap_W);
+  if (best.found || m.wheel_force_demand_N <= 0) return best;
+  // Power delivery comes first: no split of the asked mode meets the traction demand
+  // (EV or the motors' assist beyond a cold or empty battery's limit, the engine alone
+  // under WOT): the least-cost feasible split of the engine-on modes, else the one
+  // closest to meeting the demand.
+  for (const Mode other : {Mode::kParallel, Mode::kSeries, Mode::kEngine}) {
+    if (other == mode) continue;
+    const SplitChoice c = choose_in_mode(m, other, cost, charge_cap_W);
+    const bool better = best.found ? c.found && c.cost_gps < best.cost_gps
+                                   : c.found || c.shortfall_N < best.shortfall_N;
+    if (better) best = c;
   }
   return best;
 }

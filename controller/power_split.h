@@ -46,7 +46,9 @@ struct SplitChoice {
   Command command;
   SplitEvaluation delivered;  // as the plant delivers it (battery-limit cuts applied)
   double cost_gps = 0;        // equivalent fuel rate, g/s
-  bool found = false;         // some candidate of the mode is feasible
+  bool found = false;         // some candidate is feasible
+  Mode mode = Mode::kEv;      // the mode the candidate was drawn from (the asked one unless it fell back)
+  double shortfall_N = 0;     // traction the chosen command leaves unmet, N (0 when found, up to the tolerance)
 };
 
 class PowerSplit {
@@ -97,11 +99,19 @@ class PowerSplit {
 
   // Instantaneous equivalent-fuel minimisation inside one mode over the grids fixed at
   // construction (EV: the one command; engine only: the plant's own split; series:
-  // the engine-power levels; parallel: the torque levels, or the series levels where
-  // the clutch cannot close). Each candidate is costed as delivered (deliver()).
-  // Candidates that leave a traction shortfall are skipped; found = false when none is
-  // left (then the command is the mode's least-shortfall candidate). No allocation.
+  // the engine-power levels plus the battery-balanced set-points series(m, 0),
+  // series(m, -charge) and series(m, discharge limit); parallel: the torque levels plus
+  // parallel(m, 0) and parallel(m, charge), or the series candidates where the clutch
+  // cannot close). Each candidate is costed as delivered (deliver()). Candidates that
+  // leave a traction shortfall are skipped.
+  // When no candidate of `mode` meets a positive traction demand (a cold or empty
+  // battery's limits, the engine alone under WOT), the other engine-on modes are tried
+  // (parallel, series, engine only) and the least-cost feasible one is returned, with
+  // SplitChoice::mode telling where it came from; found = false only when no mode meets
+  // the demand (then the command is the least-shortfall candidate of all). No allocation.
   SplitChoice choose(const Measurement& m, Mode mode, const EquivalenceCost& cost, double charge_cap_W) const;
+  // The same without the fallback: the asked mode only.
+  SplitChoice choose_in_mode(const Measurement& m, Mode mode, const EquivalenceCost& cost, double charge_cap_W) const;
 
   const VehicleParams& vehicle() const { return vehicle_; }
 
