@@ -2,6 +2,7 @@
 // boundary handling and grid convergence; the vehicle DP replayed in the forward plant.
 #include "controller/dp_optimizer.h"
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <vector>
@@ -159,9 +160,11 @@ struct Car {
   BatteryState battery;
 };
 
-Car make_car(const DriveCycle& cycle, double soc_pct) {
+Car make_car(const DriveCycle& cycle, double soc_pct, double ambient_C = 25, double auxiliary_W = 0) {
   Car c;
   config::ScenarioSpec scenario;
+  scenario.set_ambient_temperature_c(ambient_C);
+  scenario.set_auxiliary_load_w(auxiliary_W);
   c.params = make_vehicle_params(testing::load_vehicle_spec("outlander_phev_2019.pbtxt"), testing::vehicle_dir(), scenario);
   c.route = sample_cycle(cycle, scenario.step_ns());
   c.battery = make_battery_state(c.params.battery, soc_pct, scenario.ambient_temperature_c(), 100);
@@ -171,7 +174,10 @@ Car make_car(const DriveCycle& cycle, double soc_pct) {
 struct Replay {
   double fuel_g = 0;
   double final_soc_pct = 0;
+  double final_temperature_K = 0;
   DpEstimate estimate;
+  std::vector<double> temperature_K;  // at the start of each DP step
+  const DpTrip* trip = nullptr;       // valid while the manager lives: not kept
 };
 
 // The forward plant (measure / update / advance) with the DP manager.
@@ -185,13 +191,20 @@ Replay replay(const Car& car, const DpManagerParams& params) {
   manager.reset(trip);
   const double dt_s = car.route.step_ns * 1e-9;
   Replay r;
+  const std::size_t per_dp_step = manager.trip()->model->plant_steps_per_dp_step();
   for (uint64_t k = 0; k < car.route.steps; ++k) {
+    if (k % per_dp_step == 0) r.temperature_K.push_back(state.battery.temperature_K);
     const Measurement m = measure(car.params, state, car.route, k);
     const StepRecord rec = advance(car.params, state, m, manager.update(m), dt_s);
     r.fuel_g += rec.fuel_g;
   }
   r.final_soc_pct = state.battery.soc_frac * 100;
+  r.final_temperature_K = state.battery.temperature_K;
   r.estimate = manager.estimate();
+  // The temperature the (last) model assumed, for comparison with the plant's.
+  std::vector<double> assumed;
+  for (std::size_t k = 0; k < manager.trip()->model->steps(); ++k) assumed.push_back(manager.trip()->model->temperature_K(k));
+  r.temperature_K.insert(r.temperature_K.end(), assumed.begin(), assumed.end());
   return r;
 }
 
@@ -212,6 +225,52 @@ TEST(DpVehicle, WltcReplayMatchesTheEstimateAndEndsChargeSustaining) {
     // A charge-sustaining WLTC burns fuel (it is not driven on the battery).
     EXPECT_GT(r.fuel_g, 0);
   }
+}
+
+// Blended discharge in the cold and in the heat, with a heater's or an air
+// conditioner's load (1.5 kW): the battery's resistance, OCV and power limits change with
+// its temperature, which rises along the trip. The replay lands on the terminal SOC
+// within 0.3 points (issue 11) and the temperature the DP model assumed follows the
+// plant's battery within 1 K (the model's own thermal prediction, not a fit to it).
+TEST(DpVehicle, LandsOnItsTargetInTheColdAndInTheHeat) {
+  constexpr double kLanding_pct = 0.3;
+  constexpr double kTemperatureAgreement_K = 1.0;
+  constexpr double kStart_pct = 40, kTarget_pct = 30;  // ~1.4 kWh over ~7 km: engine needed
+  for (double ambient_C : {-10.0, 40.0}) {
+    const Car car = make_car(repeat_cycle(library_cycle("tsdc_trip42648_grade"), 2), kStart_pct, ambient_C, 1500);
+    DpManagerParams p;
+    p.has_final_soc = true;
+    p.final_soc_pct = kTarget_pct;
+    const Replay r = replay(car, p);
+    EXPECT_GT(r.fuel_g, 0) << ambient_C;
+    EXPECT_NEAR(r.final_soc_pct, kTarget_pct, kLanding_pct) << ambient_C;
+    const std::size_t n = r.temperature_K.size() / 2;  // plant, then model
+    ASSERT_EQ(2 * n, r.temperature_K.size());
+    double worst_K = 0;
+    for (std::size_t k = 0; k < n; ++k) worst_K = std::max(worst_K, std::fabs(r.temperature_K[k] - r.temperature_K[n + k]));
+    EXPECT_LT(worst_K, kTemperatureAgreement_K) << ambient_C;
+    // The battery's temperature did move (else the check above says nothing).
+    EXPECT_GT(std::fabs(r.final_temperature_K - r.temperature_K.front()), kTemperatureAgreement_K) << ambient_C;
+  }
+}
+
+// The boundary line at the SOC floor: near the end of a hilly commute (a 5.6 % climb at
+// 85 km/h, tests/controller/data/hilly_commute_tail.csv) the lowest SOC from which the
+// target can still be met reaches the floor, where the pack's discharge limit vanishes
+// while the auxiliaries draw. The fixed point of a charging control's SOC change then
+// falls where that control is infeasible; the edge is that control's own feasibility
+// edge. Without it the solve stopped with "infeasible at step 183" although charging
+// from the floor reaches the target.
+TEST(DpVehicle, TheBoundaryLineMayRunAlongTheSocFloor) {
+  const Car car =
+      make_car(load_cycle_csv(testing::source_path("tests/controller/data/hilly_commute_tail.csv")), 30, -10, 1500);
+  const double floor_pct = car.params.battery.min_soc_frac * 100;
+  const DpTrip trip = solve_trip_dp(car.params, car.route, DpOptions{}, car.battery, 22.5);
+  EXPECT_GE(trip.solution.boundary_x[0], floor_pct);
+  EXPECT_LT(trip.solution.boundary_x[0], 30);
+  const DpEstimate e = trip.estimate(true);
+  EXPECT_TRUE(std::isfinite(e.fuel_g));
+  EXPECT_GE(e.final_soc_pct, 22.5 - 1e-6);
 }
 
 // A cycle the car cannot follow (0 to 150 km/h at 6 m/s2: ~700 kW at the top) is an
