@@ -124,9 +124,12 @@ struct DpOptions {
 // of each control in each plant step of each DP step) is computed here, with the
 // plant's plan_powertrain() at the trace's speeds and the exact-following driver demand
 // (feed-forward of the trace's acceleration plus road load, as measure() with zero
-// speed error). What depends on the SOC, evaluated per state: the pack OCV E and
+// speed error; the auxiliary load is in every control's battery power). What depends on
+// the SOC, evaluated per state at the DP step's battery temperature (the start
+// temperature, or a predicted trajectory: solve_trip_dp()): the pack OCV E and
 // resistance R (ohmic + charge transfer + connection; the diffusion branches' slow RC
-// is left out, see the .cpp), the quasi-static battery, the terminal power limits of battery_limits() with relaxed RC branches, and
+// is left out, see the .cpp), the quasi-static battery, the terminal power limits of
+// battery_limits() with relaxed RC branches (tables over SOC x temperature), and
 // the current I = 2P / (E + sqrt(E^2 - 4RP)) of battery_step(). The plant steps of one
 // DP step are summed with the mean power and a second-order term in the spread of the
 // power (sum I(P_s) = n I(P_mean) + R sum (P_s - P_mean)^2 / (E^2 - 4 R P_mean)^1.5).

@@ -21,9 +21,6 @@ constexpr int kSeriesIterations = 3;
 // Regula falsi (Illinois) iterations on the parallel torque; the battery power is
 // piecewise linear in torque, so a few steps are close to exact.
 constexpr int kParallelSolveIterations = 10;
-// A traction shortfall below this is not a missing capability (about 0.02 m/s² on a
-// 2.2 t car for one step: the driver's PI absorbs it), N.
-constexpr double kShortfallTolerance_N = 50.0;
 constexpr double kNoLimit_W = std::numeric_limits<double>::infinity();
 
 // Largest x in [lo, hi] with f(x) >= target, f non-increasing, f(lo) >= target > f(hi).
@@ -120,7 +117,7 @@ SplitEvaluation PowerSplit::evaluate_with_limits(const Measurement& m, const Com
   // lowers the motors' braking torque and the friction brakes take the rest.
   const bool regen_cut = demand_N < 0 && r.engine_torque_Nm == 0 && r.battery_power_W < -m.max_charge_power_W;
   r.feasible = (r.within_battery_limits || regen_cut) && r.battery_power_W <= m.max_discharge_power_W &&
-               r.shortfall_N <= kShortfallTolerance_N;
+               r.shortfall_N <= kSplitShortfallTolerance_N;
   return r;
 }
 
@@ -134,7 +131,7 @@ SplitEvaluation PowerSplit::deliver(const Measurement& m, const Command& c, doub
   SplitEvaluation r = evaluate_with_limits(m, c, m.max_discharge_power_W, charge_W);
   // Delivered: the plant has applied the limits; what is left to judge is the traction.
   r.within_battery_limits = true;
-  r.feasible = r.shortfall_N <= kShortfallTolerance_N;
+  r.feasible = r.shortfall_N <= kSplitShortfallTolerance_N;
   return r;
 }
 

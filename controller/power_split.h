@@ -15,6 +15,10 @@
 
 namespace phevsim {
 
+// A traction shortfall below this is not a missing capability (about 0.02 m/s² on a
+// 2.2 t car for one step: the driver's PI absorbs it), N.
+constexpr double kSplitShortfallTolerance_N = 50.0;
+
 // What a command would do over the step, by the plant's quasi-static model at the
 // step's planned speeds (Measurement::wheel_speed_radps).
 struct SplitEvaluation {

@@ -243,3 +243,56 @@ TEST(PowerSplit, NoChargeCreditMeansNoChargingWhenTheEngineCanCarryTheDemand) {
 
 }  // namespace
 }  // namespace phevsim
+
+namespace phevsim {
+namespace {
+
+// A cold, nearly empty battery with a heater on (-10 degC, 3 kW of auxiliaries): its
+// limits leave the motors little, and a mode asked for may not meet a climb's demand
+// (the engine alone under WOT at the clutched speed; EV). choose() then returns the
+// least-cost split of another engine-on mode that meets it, and the plant delivers it.
+// Where no mode meets the demand, the command is the one that comes closest.
+TEST(PowerSplit, ChoiceFallsBackToAModeThatMeetsTheDemandInTheCold) {
+  testing::VehicleAtRest f;
+  f.scenario.set_initial_soc_pct(14);
+  f.scenario.set_ambient_temperature_c(-10);
+  f.scenario.set_auxiliary_load_w(3000);
+  f.params = make_vehicle_params(testing::load_vehicle_spec("outlander_phev_2019.pbtxt"), testing::vehicle_dir(),
+                                 f.scenario);
+  f.state = make_vehicle_state(f.params, f.scenario);
+  PowerSplit split(f.params);
+  const EquivalenceCost cost{2.5, 1.0};
+  int fell_back = 0;
+  for (double speed : {30.0, 45.0, 70.0}) {
+    for (double power : {20.0, 40.0, 60.0, 80.0}) {
+      const Measurement m = at(f, speed, power);
+      double best_shortfall_N = 1e18;
+      bool any_mode = false;
+      for (Mode mode : {Mode::kParallel, Mode::kSeries, Mode::kEngine}) {
+        const SplitChoice c = split.choose_in_mode(m, mode, cost, m.max_charge_power_W);
+        any_mode |= c.found;
+        best_shortfall_N = std::min(best_shortfall_N, c.shortfall_N);
+      }
+      for (Mode asked : {Mode::kEv, Mode::kEngine, Mode::kParallel, Mode::kSeries}) {
+        const SplitChoice c = split.choose(m, asked, cost, m.max_charge_power_W);
+        EXPECT_EQ(c.found, any_mode || split.choose_in_mode(m, asked, cost, m.max_charge_power_W).found)
+            << mode_name(asked) << " " << speed << " km/h " << power << " kW";
+        if (!split.choose_in_mode(m, asked, cost, m.max_charge_power_W).found && c.found) ++fell_back;
+        VehicleState s = f.state;
+        s.speed_mps = speed * kKmh;
+        const StepRecord r = advance(f.params, s, m, c.command, kDt_s);
+        const double delivered_short_N = std::max(0.0, m.wheel_force_demand_N - r.wheel_force_N);
+        if (c.found) {
+          EXPECT_LE(delivered_short_N, kSplitShortfallTolerance_N) << mode_name(asked) << " " << speed << " km/h " << power;
+        } else {
+          // Nothing meets it: the closest of all modes' candidates.
+          EXPECT_LE(c.shortfall_N, best_shortfall_N + 1e-6) << mode_name(asked) << " " << speed << " km/h " << power;
+        }
+      }
+    }
+  }
+  EXPECT_GT(fell_back, 0) << "no case needed the fallback: the test says nothing";
+}
+
+}  // namespace
+}  // namespace phevsim
