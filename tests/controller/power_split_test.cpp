@@ -281,7 +281,7 @@ TEST(PowerSplit, ChoiceFallsBackToAModeThatMeetsTheDemandInTheCold) {
         if (!split.choose_in_mode(m, asked, cost, m.max_charge_power_W).found && c.found) ++fell_back;
         VehicleState s = f.state;
         s.speed_mps = speed * kKmh;
-        const StepRecord r = advance(f.params, s, m, c.command, kDt_s);
+        const StepRecord r = advance(f.params, s, kClock, m, c.command);
         const double delivered_short_N = std::max(0.0, m.wheel_force_demand_N - r.wheel_force_N);
         if (c.found) {
           EXPECT_LE(delivered_short_N, kSplitShortfallTolerance_N) << mode_name(asked) << " " << speed << " km/h " << power;

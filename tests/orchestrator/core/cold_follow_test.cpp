@@ -7,9 +7,9 @@
 
 #include <gtest/gtest.h>
 
-#include "orchestrator/config_loader.h"
-#include "orchestrator/runner.h"
-#include "orchestrator/summary.h"
+#include "orchestrator/core/config_loader.h"
+#include "orchestrator/core/runner.h"
+#include "orchestrator/core/summary.h"
 #include "support/temp_dir.h"
 
 namespace phevsim {
