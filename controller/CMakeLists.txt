@@ -4,3 +4,4 @@ target_include_directories(phevsim_controller PUBLIC ${PROJECT_SOURCE_DIR})
 # libtorch headers are heavy: only the forecaster's .cpp includes them.
 target_link_libraries(phevsim_controller PUBLIC phevsim_plant PkgConfig::FUZZYLITE ${TORCH_LIBRARIES})
 target_compile_definitions(phevsim_controller PRIVATE PHEVSIM_SOURCE_DIR="${PHEVSIM_SOURCE_DIR}")
+add_subdirectory(tuning)

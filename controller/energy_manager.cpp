@@ -33,7 +33,9 @@ std::unique_ptr<EnergyManager> make_fuzzy_ml(const config::FuzzyMlSpec& c, const
   p.max_charge_power_W = c.max_charge_power_kw() * kWPerKw;
   p.sustain_equivalence_factor = c.sustain_equivalence_factor();
   p.min_equivalence_factor = c.min_equivalence_factor();
-  p.min_ev_need_pct = c.min_ev_need_pct();
+  p.soc_feedback_gain = c.soc_feedback_gain();
+  p.plan_segment_distance_m = c.plan_segment_distance_km() * kMPerKm;
+  p.engine_start_hysteresis = c.engine_start_hysteresis();
   p.series_power_levels = static_cast<int>(c.series_power_levels());
   p.parallel_torque_levels = static_cast<int>(c.parallel_torque_levels());
   auto forecaster = load_soc_forecaster(c.has_model_file() ? c.model_file() : default_soc_predictor_path());

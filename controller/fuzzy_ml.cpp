@@ -31,6 +31,8 @@ constexpr double kMinWindowDistance_m = 200.0;
 constexpr double kNominalMeanSpeed_mps = 46.5 / kKmhPerMps;
 constexpr double kNominalPke_m_per_s2 = 0.3;
 constexpr double kNominalRmsAcceleration_mps2 = 0.5;
+// Plan segments are never shorter than this (a declared segment length of 0).
+constexpr double kMinSegment_m = 500.0;
 
 const char* const kTermNames[kModeCount] = {"EV", "SERIES", "PARALLEL", "ENGINE"};
 
@@ -41,7 +43,7 @@ const char* const kTermNames[kModeCount] = {"EV", "SERIES", "PARALLEL", "ENGINE"
 fl::InputVariable* input_named(fl::Engine& engine, const std::string& path, const char* name) {
   if (!engine.hasInputVariable(name)) {
     bad_rules(path, std::string("input variable '") + name +
-                        "' is missing (the inputs are speed_kmh, soc_pct, soc_pred_pct, power_kW)");
+                        "' is missing (the inputs are speed_kmh, soc_margin_pct, ev_reserve_pct, power_kW)");
   }
   return engine.getInputVariable(name);
 }
@@ -94,8 +96,8 @@ FuzzyModeSelector::FuzzyModeSelector(const std::string& fll_path) : path_(fll_pa
   if (!engine_->isReady(&status)) bad_rules(fll_path, "the engine is not ready:\n" + status);
   if (rule_count() == 0) bad_rules(fll_path, "no rules");
   speed_ = input_named(*engine_, fll_path, "speed_kmh");
-  soc_ = input_named(*engine_, fll_path, "soc_pct");
-  soc_pred_ = input_named(*engine_, fll_path, "soc_pred_pct");
+  margin_ = input_named(*engine_, fll_path, "soc_margin_pct");
+  reserve_ = input_named(*engine_, fll_path, "ev_reserve_pct");
   power_ = input_named(*engine_, fll_path, "power_kW");
   if (!engine_->hasOutputVariable("mode")) bad_rules(fll_path, "output variable 'mode' is missing");
   mode_ = engine_->getOutputVariable("mode");
@@ -118,11 +120,12 @@ std::size_t FuzzyModeSelector::rule_count() const {
 
 std::size_t FuzzyModeSelector::input_count() const { return engine_->numberOfInputVariables(); }
 
-ModeActivation FuzzyModeSelector::evaluate(double speed_kmh, double soc_pct, double soc_pred_pct, double power_kW) {
+ModeActivation FuzzyModeSelector::evaluate(double speed_kmh, double soc_margin_pct, double ev_reserve_pct,
+                                           double power_kW) {
   auto set = [](fl::InputVariable* v, double x) { v->setValue(std::clamp(x, v->getMinimum(), v->getMaximum())); };
   set(speed_, speed_kmh);
-  set(soc_, soc_pct);
-  set(soc_pred_, soc_pred_pct);
+  set(margin_, soc_margin_pct);
+  set(reserve_, ev_reserve_pct);
   set(power_, power_kW);
   engine_->process();
   ModeActivation a;
@@ -159,14 +162,35 @@ void FuzzyMlManager::reset(const TripInfo& trip) {
   route_index_.reset();
   if (params_.route_known && trip.route != nullptr) route_index_ = std::make_unique<RouteFeatureIndex>(*trip.route);
   trip_distance_m_ = params_.declared_trip_distance_m > 0 ? params_.declared_trip_distance_m : trip.distance_m;
+  if (route_index_) trip_distance_m_ = trip.route->distance_m.empty() ? 0.0 : trip.route->distance_m.back();
   const auto bins = static_cast<std::size_t>(std::ceil(params_.recent_window_s / kBinDuration_s));
   bins_.assign(std::max<std::size_t>(1, bins), Bin{});
   bin_index_ = 0;
   bin_start_ns_ = 0;
   have_previous_ = false;
+  // Plan segments of at most plan_segment_distance_m, equal in length.
+  const double segment_m = std::max(params_.plan_segment_distance_m, kMinSegment_m);
+  const auto segments = static_cast<std::size_t>(std::max(1.0, std::ceil(trip_distance_m_ / segment_m)));
+  segment_end_m_.assign(segments, 0.0);
+  segment_end_step_.assign(segments, 0);
+  need_after_pct_.assign(segments, 0.0);
+  for (std::size_t i = 0; i < segments; ++i) segment_end_m_[i] = trip_distance_m_ * (i + 1) / segments;
+  if (route_index_) {
+    const std::vector<double>& d = trip.route->distance_m;
+    for (std::size_t i = 0; i < segments; ++i) {
+      const auto it = std::lower_bound(d.begin(), d.end(), segment_end_m_[i]);
+      segment_end_step_[i] = static_cast<uint64_t>(std::min<std::ptrdiff_t>(it - d.begin(), d.size() - 1));
+    }
+    segment_end_step_.back() = route_index_->steps();
+  }
+  planned_ = false;
+  soc0_pct_ = 0;
+  need_total_pct_ = 0;
+  plan_ratio_ = 1;
+  need_remaining_pct_ = 0;
+  soc_ref_pct_ = 0;
   next_forecast_ns_ = 0;
   soc_pred_pct_ = 0;
-  remaining_s_ = 0;
   mode_ = Mode::kEv;
   mode_since_ns_ = 0;
   activation_ = ModeActivation{};
@@ -205,12 +229,12 @@ void FuzzyMlManager::record_past(const Measurement& m) {
   have_previous_ = true;
 }
 
-RouteFeatures FuzzyMlManager::route_ahead(const Measurement& m) const {
+RouteFeatures FuzzyMlManager::route_ahead(const Measurement& m, uint64_t to_step, double to_distance_m) const {
   if (route_index_) {
     const uint64_t from = trip_.route->step_ns > 0 ? m.time_ns / trip_.route->step_ns : 0;
-    return route_index_->features(from, route_index_->steps());
+    return route_index_->features(std::min(from, to_step), to_step);
   }
-  // Not known: the recent past, stretched to the declared distance still to drive.
+  // Not known: the recent past, stretched to the distance asked for.
   Bin w;
   for (const Bin& b : bins_) {
     w.duration_s += b.duration_s;
@@ -225,7 +249,7 @@ RouteFeatures FuzzyMlManager::route_ahead(const Measurement& m) const {
     w.max_speed_mps = std::max(w.max_speed_mps, b.max_speed_mps);
   }
   RouteFeatures f;
-  f.distance_m = std::max(0.0, trip_distance_m_ - m.distance_m);
+  f.distance_m = std::max(0.0, to_distance_m - m.distance_m);
   if (w.distance_m >= kMinWindowDistance_m && w.duration_s > 0) {
     const double scale = f.distance_m / w.distance_m;
     f.duration_s = w.duration_s * scale;
@@ -246,8 +270,7 @@ RouteFeatures FuzzyMlManager::route_ahead(const Measurement& m) const {
   return f;
 }
 
-void FuzzyMlManager::forecast(const Measurement& m) {
-  const RouteFeatures route = route_ahead(m);
+StateFeatures FuzzyMlManager::state_of(const Measurement& m) const {
   StateFeatures state;
   state.soc_pct = m.soc_pct;
   state.soh_pct = trip_.initial_soh_pct;
@@ -255,8 +278,51 @@ void FuzzyMlManager::forecast(const Measurement& m) {
   state.ambient_temperature_C = vehicle_.ambient_K - kKelvinOffset;
   state.payload_kg = trip_.payload_kg;
   state.auxiliary_load_W = m.auxiliary_load_W;
-  soc_pred_pct_ = forecaster_->predict_end_soc_pct(predictor_input(route, state));
-  remaining_s_ = route.duration_s;
+  return state;
+}
+
+double FuzzyMlManager::ev_need_pct(const RouteFeatures& route, const StateFeatures& state) const {
+  if (route.distance_m <= 0) return 0.0;
+  return state.soc_pct - forecaster_->predict_end_soc_pct(predictor_input(route, state));
+}
+
+void FuzzyMlManager::plan(const Measurement& m) {
+  // Route known: the EV need of every later segment, each forecast from the starting
+  // state (the forecaster answers for one stretch within the battery window; the need
+  // is additive). Not known: forecast() scales one segment like the recent past.
+  const std::size_t n = segment_end_m_.size();
+  if (route_index_) {
+    const StateFeatures state = state_of(m);
+    double after = 0;
+    for (std::size_t i = n; i-- > 0;) {
+      need_after_pct_[i] = after;
+      if (i > 0) after += ev_need_pct(route_index_->features(segment_end_step_[i - 1], segment_end_step_[i]), state);
+    }
+  }
+  soc0_pct_ = m.soc_pct;
+  planned_ = true;
+  forecast(m);
+  // The plan: the share of the trip's EV need that the charge above the target covers.
+  need_total_pct_ = need_remaining_pct_;
+  const double above_pct = soc0_pct_ - params_.final_soc_target_pct;
+  plan_ratio_ = need_total_pct_ > 0 ? std::clamp(above_pct / need_total_pct_, 0.0, 1.0) : 1.0;
+}
+
+void FuzzyMlManager::forecast(const Measurement& m) {
+  // The segment the car is in, and the need of the part of it still to drive.
+  const std::size_t n = segment_end_m_.size();
+  std::size_t i = 0;
+  while (i + 1 < n && m.distance_m >= segment_end_m_[i]) ++i;
+  const StateFeatures state = state_of(m);
+  double after_pct = need_after_pct_[i];
+  if (!route_index_ && i + 1 < n) {
+    const double segment_m = segment_end_m_[0];
+    after_pct = static_cast<double>(n - 1 - i) * ev_need_pct(route_ahead(m, 0, m.distance_m + segment_m), state);
+  }
+  const RouteFeatures here = route_ahead(m, segment_end_step_[i], segment_end_m_[i]);
+  need_remaining_pct_ = std::max(0.0, ev_need_pct(here, state) + after_pct);
+  soc_pred_pct_ = m.soc_pct - need_remaining_pct_;
+  next_forecast_ns_ = m.time_ns + forecast_interval_ns_;
 }
 
 bool FuzzyMlManager::ev_feasible(const Measurement& m) const {
@@ -269,27 +335,31 @@ double FuzzyMlManager::ceiling_factor(const Measurement& m) const {
   return std::clamp((params_.charge_ceiling_soc_pct - m.soc_pct) / kCeilingRamp_pct, 0.0, 1.0);
 }
 
-double FuzzyMlManager::equivalence_factor(double soc_pct, double soc_pred_pct) const {
-  // The forecaster says how much charge the rest of the trip needs in EV (SOC -
-  // SOC_pred); the charge above the final target covers a share x of it. Where it
-  // covers all of it, battery energy only replaces engine work the trip would not need
-  // anyway: cheap. Where nothing is left above the target, every kWh spent must be made
-  // by the engine later: the charge-sustaining price, dearer still below the target.
-  const double need_pct = std::max(soc_pct - soc_pred_pct, params_.min_ev_need_pct);
-  const double x = std::clamp((soc_pct - params_.final_soc_target_pct) / need_pct, -1.0, 1.0);
-  const double s =
-      params_.sustain_equivalence_factor - (params_.sustain_equivalence_factor - params_.min_equivalence_factor) * x;
-  return std::max(0.0, s);
+double FuzzyMlManager::equivalence_factor(double soc_pct, double soc_ref_pct, double plan_ratio) const {
+  // The plan ratio says how scarce battery energy is over the whole trip: where the
+  // charge above the target covers the trip's EV need (r = 1) it only replaces engine
+  // work the trip would not need anyway (cheap); where it covers little of it (r -> 0)
+  // every kWh spent must be made by the engine later (the charge-sustaining price). The
+  // feedback on the plan's SOC keeps the battery on it: behind plan, dearer.
+  const double r = std::clamp(plan_ratio, 0.0, 1.0);
+  const double base =
+      params_.sustain_equivalence_factor - (params_.sustain_equivalence_factor - params_.min_equivalence_factor) * r;
+  return std::max(0.0, base + params_.soc_feedback_gain * (soc_ref_pct - soc_pct) / kPercent);
 }
 
 Command FuzzyMlManager::update(const Measurement& m) {
   if (!route_index_) record_past(m);
-  if (m.time_ns >= next_forecast_ns_) {
+  if (!planned_) {
+    plan(m);
+  } else if (m.time_ns >= next_forecast_ns_) {
     forecast(m);
-    next_forecast_ns_ = m.time_ns + forecast_interval_ns_;
   }
-  activation_ =
-      selector_.evaluate(m.speed_mps * kKmhPerMps, m.soc_pct, soc_pred_pct_, m.wheel_power_demand_W / kWPerKw);
+  // The plan: r x the EV need still ahead above the target (r = 1: the EV run itself;
+  // r = 0, a start at or below the target: hold the target).
+  const double target = params_.final_soc_target_pct;
+  soc_ref_pct_ = target + plan_ratio_ * need_remaining_pct_;
+  activation_ = selector_.evaluate(m.speed_mps * kKmhPerMps, m.soc_pct - soc_ref_pct_, soc_pred_pct_ - target,
+                                   m.wheel_power_demand_W / kWPerKw);
 
   const bool ev_ok = ev_feasible(m);
   Mode wanted = activation_.degree[static_cast<int>(activation_.best)] > 0 ? activation_.best : mode_;
@@ -307,8 +377,9 @@ Command FuzzyMlManager::update(const Measurement& m) {
   const bool forced = mode_ == Mode::kEv && !ev_ok;
   if (wanted != mode_ && !forced) {
     const double held_s = static_cast<double>(m.time_ns - mode_since_ns_) / kNsPerS;
-    const bool clear_winner = activation_.degree[static_cast<int>(wanted)] >=
-                              activation_.degree[static_cast<int>(mode_)] + params_.mode_hysteresis;
+    const double needed = params_.mode_hysteresis + (mode_ == Mode::kEv ? params_.engine_start_hysteresis : 0.0);
+    const bool clear_winner =
+        activation_.degree[static_cast<int>(wanted)] >= activation_.degree[static_cast<int>(mode_)] + needed;
     if (!clear_winner || held_s < params_.min_mode_dwell_s) wanted = mode_;
   }
   if (wanted != mode_) {
@@ -317,7 +388,7 @@ Command FuzzyMlManager::update(const Measurement& m) {
   }
 
   // The split inside the mode: least equivalent fuel, as the plant delivers it.
-  s_ = equivalence_factor(m.soc_pct, soc_pred_pct_);
+  s_ = equivalence_factor(m.soc_pct, soc_ref_pct_, plan_ratio_);
   const EquivalenceCost cost{s_, ceiling_factor(m)};
   SplitChoice choice = split_.choose(m, mode_, cost, params_.max_charge_power_W);
   // Power delivery comes first: when no split of the mode meets a traction demand

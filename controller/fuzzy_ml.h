@@ -1,12 +1,16 @@
-// The paper's controller (section 4): the EV-mode SOC forecaster (SocPredictor) gives
-// SOC_pred, the SOC the battery would have at the end of the trip if the rest were
-// driven in EV mode; a fuzzy engine (fuzzylite, rules in an .fll file read at run
-// time) chooses the operating mode from speed, SOC, SOC_pred and required power;
-// dwell time and hysteresis keep the mode from chattering; inside the chosen mode the
-// power split is the candidate of least equivalent fuel (controller/power_split.h,
-// costed with the plant's own plan_powertrain()), with an equivalence factor set by
-// how much of the EV charge the rest of the trip needs (SOC - SOC_pred) the battery
-// holds above the final SOC target.
+// The paper's controller (section 4), made to plan the trip: the EV-mode SOC forecaster
+// (SocPredictor) says how much charge the rest of the trip would take in EV (its "EV
+// need", SOC - SOC_pred); a depletion plan spends the charge above the final target in
+// proportion to that need, SOC_ref = target + r x need_remaining with r = min(1, (SOC0 -
+// target) / need_total) fixed at the start (r = 1: the battery lasts, the plan is the EV
+// run itself); a fuzzy engine (fuzzylite, rules in an .fll file read at run time)
+// chooses the operating mode from speed, the SOC's margin to that plan, the EV reserve
+// at the trip's end (SOC_pred - target) and the required power; dwell time, hysteresis
+// and an engine-start hysteresis keep the mode from chattering; inside the chosen mode
+// the power split is the candidate of least equivalent fuel (controller/power_split.h,
+// costed with the plant's own plan_powertrain()), with an equivalence factor set by the
+// plan's ratio r plus feedback on SOC_ref - SOC. Free parameters are tuned by
+// controller/tuning/tune_fuzzy_ml (NLopt) on training trips only.
 #pragma once
 
 #include <array>
@@ -40,7 +44,9 @@ struct ModeActivation {
 };
 
 // The fuzzy mode selector. The .fll file must define input variables speed_kmh,
-// soc_pct, soc_pred_pct and power_kW, and an output variable `mode` with the terms
+// soc_margin_pct (SOC - SOC_ref of the depletion plan, SOC points), ev_reserve_pct
+// (SOC_pred - final target: > 0 the battery lasts the rest of the trip in EV) and
+// power_kW, and an output variable `mode` with the terms
 // EV, SERIES, PARALLEL and ENGINE; any membership functions, rules and operators
 // fuzzylite accepts. The mode is read from the activation degree of each output term
 // (winner takes all); the defuzzifier only has to make the engine valid.
@@ -55,7 +61,7 @@ class FuzzyModeSelector {
 
   // One inference. Inputs outside a variable's range are held at its edge. fuzzylite's
   // process() is outside our control (it may allocate); this wrapper does not.
-  ModeActivation evaluate(double speed_kmh, double soc_pct, double soc_pred_pct, double power_kW);
+  ModeActivation evaluate(double speed_kmh, double soc_margin_pct, double ev_reserve_pct, double power_kW);
 
   std::size_t rule_count() const;  // over all rule blocks
   std::size_t input_count() const;
@@ -66,8 +72,8 @@ class FuzzyModeSelector {
   std::string path_;
   std::unique_ptr<fl::Engine> engine_;
   fl::InputVariable* speed_ = nullptr;
-  fl::InputVariable* soc_ = nullptr;
-  fl::InputVariable* soc_pred_ = nullptr;
+  fl::InputVariable* margin_ = nullptr;
+  fl::InputVariable* reserve_ = nullptr;
   fl::InputVariable* power_ = nullptr;
   fl::OutputVariable* mode_ = nullptr;
   std::array<const fl::Term*, kModeCount> terms_{};
@@ -95,15 +101,21 @@ struct FuzzyMlParams {
   double recent_window_s = 600;
   double charge_ceiling_soc_pct = 80;
   double max_charge_power_W = 30e3;  // most engine charging of a traction step
+  // The route is forecast in segments of at most this length (the forecaster was trained
+  // on EV runs within the battery window): the EV need of the rest of the trip is the
+  // current segment's (asked every forecast_interval_s) plus the later segments' (asked
+  // once, at the first step).
+  double plan_segment_distance_m = 10e3;
   // Equivalence factor s (fuel power per battery power) of the in-mode split:
-  //   x = clamp((SOC - final target) / max(SOC - SOC_pred, min_ev_need_pct), -1, 1)
-  //   s = sustain_equivalence_factor - (sustain_equivalence_factor - min_equivalence_factor) x
-  // x is the share of the rest of the trip's EV charge need that the battery holds above
-  // the target: 1 (it lasts) -> battery energy is cheap (min); 0 (at the target) -> the
-  // charge-sustaining value; < 0 (below the target) -> dearer, the engine charges.
+  //   s = sustain - (sustain - min) r + soc_feedback_gain (SOC_ref - SOC) / 100
+  // r = 1 (the battery lasts) -> cheap battery energy (min); r -> 0 (a long trip, or a
+  // start at the target) -> the charge-sustaining value; never below 0.
   double sustain_equivalence_factor = 2.5;
   double min_equivalence_factor = 2.0;
-  double min_ev_need_pct = 3.0;  // floor of SOC - SOC_pred near the trip's end, SOC points
+  double soc_feedback_gain = 10;  // per SOC fraction
+  // Leaving EV for an engine-on mode takes this much more activation than the
+  // hysteresis (an engine start is a cost and a nuisance), 0..1.
+  double engine_start_hysteresis = 0.1;
   int series_power_levels = PowerSplit::kDefaultSeriesLevels;
   int parallel_torque_levels = PowerSplit::kDefaultParallelLevels;
 };
@@ -119,15 +131,20 @@ class FuzzyMlManager final : public EnergyManager {
   Command update(const Measurement& m) override;
 
   // Diagnostics of the last update (tests, traces).
+  // SOC at the trip's end if the rest were driven in EV (SOC - need_remaining), %.
   double soc_pred_pct() const { return soc_pred_pct_; }
+  double need_remaining_pct() const { return need_remaining_pct_; }  // EV need of the rest, SOC points
+  double need_total_pct() const { return need_total_pct_; }          // at the first step
+  double plan_ratio() const { return plan_ratio_; }                  // r of the plan, 0..1
+  double soc_ref_pct() const { return soc_ref_pct_; }                // the plan's SOC now, %
   const ModeActivation& activation() const { return activation_; }
   Mode mode() const { return mode_; }
   // Battery charging power of the last command as delivered (engine-on modes), W >= 0.
   double charge_request_W() const { return charge_W_; }
   // Equivalence factor of the last update (see FuzzyMlParams).
   double equivalence_factor() const { return s_; }
-  // The equivalence factor at a SOC and forecast (pure; for tests).
-  double equivalence_factor(double soc_pct, double soc_pred_pct) const;
+  // The equivalence factor at a SOC, plan SOC and plan ratio (pure; for tests).
+  double equivalence_factor(double soc_pct, double soc_ref_pct, double plan_ratio) const;
   FuzzyModeSelector& selector() { return selector_; }
 
  private:
@@ -137,7 +154,11 @@ class FuzzyMlManager final : public EnergyManager {
     double stop_time_s = 0, stops = 0, gain_m = 0, loss_m = 0, max_speed_mps = 0;
   };
   void record_past(const Measurement& m);
-  RouteFeatures route_ahead(const Measurement& m) const;
+  // Features of the route from here to `to_distance_m` along the trip.
+  RouteFeatures route_ahead(const Measurement& m, uint64_t to_step, double to_distance_m) const;
+  StateFeatures state_of(const Measurement& m) const;
+  double ev_need_pct(const RouteFeatures& route, const StateFeatures& state) const;
+  void plan(const Measurement& m);  // the first step: later segments' needs, r
   void forecast(const Measurement& m);
   bool ev_feasible(const Measurement& m) const;
   double ceiling_factor(const Measurement& m) const;
@@ -152,6 +173,13 @@ class FuzzyMlManager final : public EnergyManager {
   TripInfo trip_;
   std::unique_ptr<RouteFeatureIndex> route_index_;
   double trip_distance_m_ = 0;
+  // Plan segments: end step (route known) and end distance of each, and the EV need of
+  // the segments after each one (filled at the first step; sized in reset()).
+  std::vector<uint64_t> segment_end_step_;
+  std::vector<double> segment_end_m_;
+  std::vector<double> need_after_pct_;
+  bool planned_ = false;
+  double soc0_pct_ = 0, need_total_pct_ = 0, plan_ratio_ = 1, need_remaining_pct_ = 0, soc_ref_pct_ = 0;
   std::vector<Bin> bins_;
   std::size_t bin_index_ = 0;
   uint64_t bin_start_ns_ = 0;
@@ -160,7 +188,7 @@ class FuzzyMlManager final : public EnergyManager {
 
   // Decisions.
   uint64_t forecast_interval_ns_ = 0, next_forecast_ns_ = 0;
-  double soc_pred_pct_ = 0, remaining_s_ = 0;
+  double soc_pred_pct_ = 0;
   Mode mode_ = Mode::kEv;
   uint64_t mode_since_ns_ = 0;
   ModeActivation activation_;

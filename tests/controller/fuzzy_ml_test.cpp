@@ -1,9 +1,16 @@
-// The fuzzy mode selector (shipped .fll) and the fuzzy_ml manager with a fixed
-// forecast (SOC_pred) in place of the trained model.
+// The fuzzy mode selector (shipped .fll), the fuzzy_ml manager with a scripted forecast
+// in place of the trained model (the plan, the dwell, the equivalence factor), and the
+// shipped controller on reduced whole trips through the plant (planning behaviour).
 #include "controller/fuzzy_ml.h"
 
 #include <fl/Headers.h>
+#include <google/protobuf/text_format.h>
 #include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "plant/drive_cycle.h"
 
 #include "plant/error.h"
 #include "scenario.pb.h"
@@ -21,14 +28,14 @@ std::string shipped_rules() { return testing::source_path(kDefaultFuzzyRulesPath
 
 // ---------------------------------------------------------------- the rule file
 
-TEST(FuzzyRules, ShippedFileHas30RulesOverTheFourInputs) {
+TEST(FuzzyRules, ShippedFileIsTriangularOverTheFourInputs) {
   FuzzyModeSelector selector(shipped_rules());
-  EXPECT_EQ(selector.rule_count(), 30u);
+  EXPECT_GE(selector.rule_count(), 10u);
   ASSERT_EQ(selector.input_count(), 4u);
   const fl::Engine& e = selector.engine();
   std::string status;
   EXPECT_TRUE(e.isReady(&status)) << status;
-  for (const char* name : {"speed_kmh", "soc_pct", "soc_pred_pct", "power_kW"})
+  for (const char* name : {"speed_kmh", "soc_margin_pct", "ev_reserve_pct", "power_kW"})
     EXPECT_TRUE(e.hasInputVariable(name)) << name;
   // Triangular membership functions on every input (paper section 4).
   for (std::size_t i = 0; i < e.numberOfInputVariables(); ++i) {
@@ -36,52 +43,60 @@ TEST(FuzzyRules, ShippedFileHas30RulesOverTheFourInputs) {
     for (std::size_t t = 0; t < v->numberOfTerms(); ++t)
       EXPECT_EQ(v->getTerm(t)->className(), "Triangle") << v->getName();
   }
-  // Every rule uses only those inputs and names a mode.
+  // Every rule loaded; the file says how many there are.
   std::size_t rules = 0;
   for (std::size_t b = 0; b < e.numberOfRuleBlocks(); ++b) {
     for (std::size_t r = 0; r < e.getRuleBlock(b)->numberOfRules(); ++r, ++rules) {
       EXPECT_TRUE(e.getRuleBlock(b)->getRule(r)->isLoaded());
     }
   }
-  EXPECT_EQ(rules, 30u);
+  EXPECT_NE(e.getDescription().find("(" + std::to_string(rules) + " rules)"), std::string::npos) << e.getDescription();
 }
 
-// Regenerative braking: negative power is EV at any speed and charge.
+// Regenerative braking: negative power is EV at any speed, margin and reserve.
 TEST(FuzzyRules, NegativePowerIsEv) {
   FuzzyModeSelector selector(shipped_rules());
   for (double speed : {5.0, 30.0, 60.0, 100.0, 140.0}) {
-    for (double soc : {12.0, 25.0, 50.0, 90.0}) {
-      for (double pred : {0.0, 30.0, 80.0}) {
+    for (double margin : {-20.0, -3.0, 0.0, 3.0, 20.0}) {
+      for (double reserve : {-60.0, 0.0, 30.0}) {
         for (double power : {-0.5, -5.0, -30.0, -90.0}) {
-          EXPECT_EQ(selector.evaluate(speed, soc, pred, power).best, Mode::kEv)
-              << speed << " km/h, SOC " << soc << ", pred " << pred << ", " << power << " kW";
+          EXPECT_EQ(selector.evaluate(speed, margin, reserve, power).best, Mode::kEv)
+              << speed << " km/h, margin " << margin << ", reserve " << reserve << ", " << power << " kW";
         }
       }
     }
   }
 }
 
-// Depletion: SOC 20 % at 120 km/h (and a forecast no better) is never EV.
-TEST(FuzzyRules, LowSocAtHighwaySpeedIsNotEv) {
+// Depletion: far behind the plan with the battery short, at highway speed, is never EV.
+TEST(FuzzyRules, FarBehindThePlanAtHighwaySpeedIsNotEv) {
   FuzzyModeSelector selector(shipped_rules());
-  for (double pred : {0.0, 10.0, 20.0}) {
+  for (double reserve : {-60.0, -20.0, -5.0}) {
     for (double power : {5.0, 15.0, 25.0, 40.0, 60.0, 100.0}) {
-      EXPECT_NE(selector.evaluate(120, 20, pred, power).best, Mode::kEv) << pred << " " << power;
+      EXPECT_NE(selector.evaluate(120, -20, reserve, power).best, Mode::kEv) << reserve << " " << power;
     }
   }
 }
 
-// Prioritise EV: high SOC, urban speed, low power.
-TEST(FuzzyRules, HighSocUrbanLowPowerIsEv) {
+// EV first: where the battery lasts the rest of the trip, any power the battery can give
+// short of the power-delivery range is EV, and so is low power ahead of the plan.
+TEST(FuzzyRules, BatteryLastingOrAheadOfThePlanIsEv) {
   FuzzyModeSelector selector(shipped_rules());
-  for (double pred : {0.0, 40.0, 85.0}) EXPECT_EQ(selector.evaluate(30, 90, pred, 10).best, Mode::kEv) << pred;
+  for (double speed : {10.0, 50.0, 90.0, 130.0}) {
+    for (double power : {1.0, 5.0, 10.0}) {
+      EXPECT_EQ(selector.evaluate(speed, 20, 20, power).best, Mode::kEv) << speed << " " << power;
+      EXPECT_EQ(selector.evaluate(speed, 20, -30, power).best, Mode::kEv) << speed << " " << power;
+    }
+  }
 }
 
 // Power delivery: a demand above what the battery should give alone is parallel
 // where the clutch can close.
 TEST(FuzzyRules, VeryHighPowerIsParallelAtSpeed) {
   FuzzyModeSelector selector(shipped_rules());
-  for (double soc : {20.0, 50.0, 90.0}) EXPECT_EQ(selector.evaluate(90, soc, 40, 120).best, Mode::kParallel) << soc;
+  for (double margin : {-10.0, 0.0, 10.0}) {
+    EXPECT_EQ(selector.evaluate(90, margin, -20, 140).best, Mode::kParallel) << margin;
+  }
 }
 
 TEST(FuzzyRules, MissingFileIsAConfigErrorNamingIt) {
@@ -128,7 +143,24 @@ TEST(FuzzyRules, EditedFileIsUsed) {
     text.replace(at, 15, "then mode is SERIES");
   }
   FuzzyModeSelector selector(dir.write("no_ev.fll", text));
-  EXPECT_EQ(selector.evaluate(30, 90, 50, 10).best, Mode::kSeries);
+  EXPECT_EQ(selector.evaluate(30, 20, 20, 10).best, Mode::kSeries);
+}
+
+// The shipped parameters are the tuned ones: FuzzyMlSpec's defaults equal the values the
+// tuning recipe wrote beside the rule file (controller/tuning/tune_fuzzy_ml.sh).
+TEST(FuzzyRules, SpecDefaultsAreTheTunedParameters) {
+  config::FuzzyMlSpec tuned;
+  ASSERT_TRUE(google::protobuf::TextFormat::ParseFromString(
+      testing::read_text(testing::source_path("controller/data/fuzzy_ml_tuned.pbtxt")), &tuned));
+  const google::protobuf::Reflection* r = tuned.GetReflection();
+  std::vector<const google::protobuf::FieldDescriptor*> fields;
+  r->ListFields(tuned, &fields);
+  EXPECT_FALSE(fields.empty());
+  const config::FuzzyMlSpec defaults;
+  for (const auto* field : fields) {
+    ASSERT_EQ(field->cpp_type(), google::protobuf::FieldDescriptor::CPPTYPE_DOUBLE) << field->name();
+    EXPECT_DOUBLE_EQ(r->GetDouble(defaults, field), r->GetDouble(tuned, field)) << field->name();
+  }
 }
 
 // ---------------------------------------------------------------- the manager
@@ -177,25 +209,46 @@ FuzzyMlParams params(double dwell_s = 5) {
   p.min_mode_dwell_s = dwell_s;
   p.route_known = false;
   p.declared_trip_distance_m = 50e3;
+  p.plan_segment_distance_m = 100e3;  // one segment: the fixed forecast is the trip's
   return p;
 }
 
-// SOC_pred matters: at 20 % SOC in town, a forecast that the battery lasts keeps EV;
-// a forecast of depletion runs the engine (series), and with the SOC as far below the
-// final target as the rest of the trip needs, battery energy is dear: it charges.
-TEST(FuzzyMl, ForecastDecidesBetweenEvAndSeries) {
-  Fixture f = load(20);
-  for (double pred : {60.0, 0.0}) {
+// A power at 25 km/h where the shipped rules say EV when the battery lasts and an
+// engine-on mode far behind the plan with the battery short (a property of the rules,
+// checked here; the tests below use it to see that the manager feeds them the plan).
+double power_where_the_plan_decides_kW(FuzzyModeSelector& selector) {
+  for (double power_kW = 2; power_kW <= 60; power_kW += 2) {
+    if (selector.evaluate(25, 15, 15, power_kW).best == Mode::kEv &&
+        selector.evaluate(25, -20, -30, power_kW).best != Mode::kEv)
+      return power_kW;
+  }
+  return -1;
+}
+
+// The forecast decides through the plan: at 30 % with a 25 % target, a forecast that the
+// rest of the trip takes 3 points in EV (it lasts) keeps EV; starting at 20 % with a
+// 40 % target (far behind, the battery short) runs the engine, and battery energy is
+// dear there: it charges.
+TEST(FuzzyMl, ForecastDecidesBetweenEvAndEngine) {
+  Fixture f = load(30);
+  FuzzyModeSelector selector(shipped_rules());
+  const double power_kW = power_where_the_plan_decides_kW(selector);
+  ASSERT_GT(power_kW, 0) << "no power at which the shipped rules tell a lasting battery from a short one";
+  for (bool lasts : {true, false}) {
     FuzzyMlParams p = params(0);
-    p.final_soc_target_pct = 40;
-    FuzzyMlManager fz(p, f.params, std::make_unique<FixedForecaster>(pred));
+    const double soc = lasts ? 30 : 20;
+    p.final_soc_target_pct = lasts ? 15 : 40;
+    FuzzyMlManager fz(p, f.params, std::make_unique<FixedForecaster>(lasts ? soc - 3 : 0.0));
     fz.reset(TripInfo{50e3, 3600, nullptr});
     Command c;
-    for (uint64_t k = 0; k < 100; ++k) c = fz.update(at(f, k, 25, 6, 20));
-    if (pred > 50) {
+    for (uint64_t k = 0; k < 100; ++k) c = fz.update(at(f, k, 25, power_kW, soc));
+    EXPECT_NEAR(fz.need_remaining_pct(), lasts ? 3 : soc, 1e-9);
+    if (lasts) {
       EXPECT_EQ(c.mode, Mode::kEv);
+      EXPECT_DOUBLE_EQ(fz.plan_ratio(), 1.0);
     } else {
-      EXPECT_EQ(c.mode, Mode::kSeries);
+      EXPECT_NE(fz.mode(), Mode::kEv);
+      EXPECT_DOUBLE_EQ(fz.plan_ratio(), 0.0);  // started below the target
       EXPECT_GT(fz.equivalence_factor(), p.sustain_equivalence_factor);
       EXPECT_GT(fz.charge_request_W(), 0.0);  // far below the final target: charges
     }
@@ -203,18 +256,20 @@ TEST(FuzzyMl, ForecastDecidesBetweenEvAndSeries) {
 }
 
 // Dwell: the mode changes at most once per min_mode_dwell_s, however the inputs swing
-// (demand swinging between braking and cruising at a low forecast).
+// (demand swinging between braking and a cruise that runs the engine, far behind the plan).
 TEST(FuzzyMl, ModeChangesRespectTheDwellTime) {
-  Fixture f = load(18);
+  Fixture f = load(20);
   const double dwell_s = 5;
-  FuzzyMlManager fz(params(dwell_s), f.params, std::make_unique<FixedForecaster>(0.0));
+  FuzzyMlParams p = params(dwell_s);
+  p.final_soc_target_pct = 45;
+  FuzzyMlManager fz(p, f.params, std::make_unique<FixedForecaster>(0.0));
   fz.reset(TripInfo{50e3, 3600, nullptr});
   Mode last = Mode::kEv;
   double last_change_s = -1e9;
   int changes = 0;
   for (uint64_t k = 0; k < 1200; ++k) {
-    const double power_kW = (k / 7) % 2 == 0 ? -20.0 : 15.0;  // flips every 0.7 s
-    const Command c = fz.update(at(f, k, 40, power_kW, 18));
+    const double power_kW = (k / 7) % 2 == 0 ? -20.0 : 35.0;  // flips every 0.7 s
+    fz.update(at(f, k, 100, power_kW, 20));
     if (fz.mode() != last) {
       const double t = k * kDt_s;
       EXPECT_GE(t - last_change_s, dwell_s - 1e-9) << "at " << t << " s";
@@ -222,23 +277,24 @@ TEST(FuzzyMl, ModeChangesRespectTheDwellTime) {
       last = fz.mode();
       ++changes;
     }
-    (void)c;
   }
   EXPECT_GT(changes, 0);
 }
 
-// Without dwell the same swings would change the mode far more often: the dwell is
-// what holds it.
+// Without dwell and hysteresis the same swings would change the mode far more often:
+// the dwell is what holds it.
 TEST(FuzzyMl, WithoutDwellTheModeFollowsTheSwings) {
-  Fixture f = load(18);
+  Fixture f = load(20);
   FuzzyMlParams p = params(0);
+  p.final_soc_target_pct = 45;
   p.mode_hysteresis = 0;
+  p.engine_start_hysteresis = 0;
   FuzzyMlManager fz(p, f.params, std::make_unique<FixedForecaster>(0.0));
   fz.reset(TripInfo{50e3, 3600, nullptr});
   int changes = 0;
   Mode last = Mode::kEv;
   for (uint64_t k = 0; k < 1200; ++k) {
-    fz.update(at(f, k, 40, (k / 7) % 2 == 0 ? -20.0 : 15.0, 18));
+    fz.update(at(f, k, 100, (k / 7) % 2 == 0 ? -20.0 : 35.0, 20));
     if (fz.mode() != last) ++changes;
     last = fz.mode();
   }
@@ -263,39 +319,164 @@ TEST(FuzzyMl, ForecastEveryIntervalWithTheRemainingDistance) {
   EXPECT_NEAR(last[kPredictorSocFeature], 80, 1e-12);
 }
 
-// Route known: the features are those of the route still ahead.
-TEST(FuzzyMl, RouteKnownForecastsTheRouteAhead) {
+// A forecaster whose EV need is proportional to the distance asked about.
+class DistanceForecaster final : public EvSocForecaster {
+ public:
+  DistanceForecaster(double need_pct_per_km, int* calls) : need_pct_per_km_(need_pct_per_km), calls_(calls) {}
+  double predict_end_soc_pct(const PredictorInput& x) const override {
+    ++*calls_;
+    return x[kPredictorSocFeature] - need_pct_per_km_ * x[0] / 1e3;
+  }
+
+ private:
+  double need_pct_per_km_;
+  int* calls_;
+};
+
+// Route known: the features are those of the route still ahead, forecast in segments
+// (each within the forecaster's range) whose needs add up: the trip's need is the sum
+// of the segments', the later segments are asked once, and the current one each
+// forecast interval.
+TEST(FuzzyMl, RouteKnownForecastsTheRouteAheadInSegments) {
   Fixture f = load(80);
   const SampledCycle route = sample_cycle(constant_speed_cycle(60, 600, 1.0), kStep_ns);
-  PredictorInput last{};
+  const double trip_m = route.distance_m.back();
+  const double need_pct_per_km = 0.8;
+  int calls = 0;
   FuzzyMlParams p = params();
   p.route_known = true;
-  FuzzyMlManager fz(p, f.params, std::make_unique<FixedForecaster>(50, nullptr, &last));
-  fz.reset(TripInfo{route.distance_m.back(), 600, &route});
+  p.plan_segment_distance_m = trip_m / 3.5;  // four segments
+  FuzzyMlManager fz(p, f.params, std::make_unique<DistanceForecaster>(need_pct_per_km, &calls));
+  fz.reset(TripInfo{trip_m, 600, &route});
   fz.update(at(f, 0, 0, 0, 80));
-  EXPECT_NEAR(last[0], route.distance_m.back(), 1e-6);
-  fz.update(at(f, 3000, 60, 8, 80));  // half way in time
-  EXPECT_NEAR(last[0], route.distance_m.back() - route.distance_m[3000], 1e-6);
+  EXPECT_EQ(calls, 4);
+  EXPECT_NEAR(fz.need_total_pct(), need_pct_per_km * trip_m / 1e3, 1e-6);
+  Measurement half = at(f, 3000, 60, 8, 80);  // half way in time
+  half.distance_m = route.distance_m[3000];
+  fz.update(half);
+  EXPECT_EQ(calls, 5);
+  EXPECT_NEAR(fz.need_remaining_pct(), need_pct_per_km * (trip_m - half.distance_m) / 1e3, 1e-6);
+  EXPECT_NEAR(fz.soc_pred_pct(), 80 - fz.need_remaining_pct(), 1e-9);
 }
 
+// The plan: SOC_ref = target + r x the need still ahead, r = (SOC0 - target) / need,
+// at most 1: it starts at SOC0 and ends at the target; where the battery lasts it is the
+// EV run's own SOC (r = 1).
+TEST(FuzzyMl, PlanSpendsTheChargeAboveTheTargetInProportionToTheNeed) {
+  Fixture f = load(80);
+  const SampledCycle route = sample_cycle(constant_speed_cycle(60, 600, 1.0), kStep_ns);
+  const double trip_m = route.distance_m.back();
+  for (double need_pct_per_km : {12.0, 2.0}) {  // the trip needs 118 or 20 points
+    int calls = 0;
+    FuzzyMlParams p = params();
+    p.route_known = true;
+    p.final_soc_target_pct = 30;
+    FuzzyMlManager fz(p, f.params, std::make_unique<DistanceForecaster>(need_pct_per_km, &calls));
+    fz.reset(TripInfo{trip_m, 600, &route});
+    fz.update(at(f, 0, 0, 0, 80));
+    const double need = need_pct_per_km * trip_m / 1e3;
+    EXPECT_NEAR(fz.plan_ratio(), std::min(1.0, 50 / need), 1e-9);
+    EXPECT_NEAR(fz.soc_ref_pct(), std::min(80.0, 30 + need), 1e-6);
+    Measurement late = at(f, 5400, 60, 8, 40);
+    late.distance_m = route.distance_m[5400];
+    fz.update(late);
+    EXPECT_NEAR(fz.soc_ref_pct(), 30 + fz.plan_ratio() * need_pct_per_km * (trip_m - late.distance_m) / 1e3, 1e-6);
+  }
+}
 
-// The equivalence factor follows the forecast: the more of the rest of the trip's EV
-// charge need the battery holds above the target, the cheaper battery energy; below
-// the target it is dearer than at it.
-TEST(FuzzyMl, EquivalenceFactorFollowsTheForecast) {
+// The equivalence factor follows the plan: the scarcer the battery over the trip (the
+// smaller r), the dearer its energy; behind the plan dearer, ahead of it cheaper.
+TEST(FuzzyMl, EquivalenceFactorFollowsThePlan) {
   Fixture f = load(50);
   FuzzyMlParams p = params();
-  p.final_soc_target_pct = 30;
   FuzzyMlManager fz(p, f.params, std::make_unique<FixedForecaster>(0.0));
   double previous = 1e9;
-  for (double pred : {0.0, 10.0, 20.0, 30.0, 40.0}) {  // SOC 50 %: need 50, 40, ... 10 points
-    const double s = fz.equivalence_factor(50, pred);
-    EXPECT_LE(s, previous) << pred;
+  for (double r : {0.0, 0.25, 0.5, 0.75, 1.0}) {
+    const double s = fz.equivalence_factor(50, 50, r);
+    EXPECT_LE(s, previous) << r;
     previous = s;
   }
-  EXPECT_NEAR(fz.equivalence_factor(50, 30), p.min_equivalence_factor, 1e-12);  // lasts the trip
-  EXPECT_NEAR(fz.equivalence_factor(30, 10), p.sustain_equivalence_factor, 1e-12);  // at the target
-  EXPECT_GT(fz.equivalence_factor(25, 5), p.sustain_equivalence_factor);  // below it
+  EXPECT_NEAR(fz.equivalence_factor(50, 50, 1.0), p.min_equivalence_factor, 1e-12);
+  EXPECT_NEAR(fz.equivalence_factor(50, 50, 0.0), p.sustain_equivalence_factor, 1e-12);
+  EXPECT_GT(fz.equivalence_factor(45, 50, 0.5), fz.equivalence_factor(50, 50, 0.5));
+  EXPECT_LT(fz.equivalence_factor(55, 50, 0.5), fz.equivalence_factor(50, 50, 0.5));
+  EXPECT_GE(fz.equivalence_factor(100, 0, 1.0), 0.0);
+}
+
+// ---------------------------------------------------------------- whole trips (plant)
+
+struct TripRun {
+  double fuel_g = 0, distance_km = 0, final_soc_pct = 0;
+  int starts = 0;
+  std::vector<double> soc_pct, soc_ref_pct, distance_m;  // every 10 s
+};
+
+// The shipped controller (rules, trained forecaster, FuzzyMlSpec defaults) on the 20 kWh
+// car through the plant, WLTC x `repeat` from `soc0`.
+TripRun drive_wltc(int repeat, double soc0) {
+  config::ScenarioSpec scenario;
+  scenario.set_initial_soc_pct(soc0);
+  const VehicleParams vehicle =
+      make_vehicle_params(testing::load_vehicle_spec("outlander_phev_20kwh.pbtxt"), testing::vehicle_dir(), scenario);
+  VehicleState state = make_vehicle_state(vehicle, scenario);
+  const SampledCycle cycle = sample_cycle(repeat_cycle(library_cycle("wltc_class3b"), repeat), kStep_ns);
+  config::ControllerSpec spec;
+  spec.set_name("fuzzy_ml");
+  spec.mutable_fuzzy_ml()->set_rules_file(shipped_rules());
+  spec.mutable_fuzzy_ml()->set_model_file(testing::source_path("controller/data/soc_predictor.pt"));
+  auto manager = make_energy_manager(spec, vehicle);
+  auto* fz = dynamic_cast<FuzzyMlManager*>(manager.get());
+  TripInfo trip;
+  trip.distance_m = cycle.distance_m.back();
+  trip.route = &cycle;
+  trip.initial_soc_pct = soc0;
+  manager->reset(trip);
+  TripRun run;
+  constexpr uint64_t kSampleEvery = 100;
+  for (uint64_t k = 0; k < cycle.steps; ++k) {
+    const Measurement m = measure(vehicle, state, cycle, k);
+    const StepRecord r = advance(vehicle, state, m, manager->update(m), kDt_s);
+    run.fuel_g += r.fuel_g;
+    run.starts += r.engine_started ? 1 : 0;
+    if (k % kSampleEvery == 0) {
+      run.soc_pct.push_back(m.soc_pct);
+      run.soc_ref_pct.push_back(fz->soc_ref_pct());
+      run.distance_m.push_back(m.distance_m);
+    }
+  }
+  run.distance_km = state.distance_m / 1e3;
+  run.final_soc_pct = state.battery.soc_frac * 100;
+  return run;
+}
+
+// Where the battery lasts (one WLTC from 90 %: about 16 of 65 points) the trip is
+// all-electric.
+TEST(FuzzyMlTrip, AllElectricWhereTheBatteryLasts) {
+  const TripRun run = drive_wltc(1, 90);
+  EXPECT_EQ(run.fuel_g, 0.0);
+  EXPECT_EQ(run.starts, 0);
+}
+
+// A blended trip (WLTC x 3 from 55 %: the trip needs about 50 points in EV, 30 are
+// above the 25 % target): the SOC follows the plan down to the target and reaches it
+// near the end, not early; the engine starts at most 0.5 times per km.
+TEST(FuzzyMlTrip, BlendedTripFollowsThePlanToTheTarget) {
+  const double target = 25, soc0 = 55;
+  const TripRun run = drive_wltc(3, soc0);
+  EXPECT_GT(run.fuel_g, 0.0);
+  EXPECT_NEAR(run.final_soc_pct, target, 1.5);
+  const double trip_m = run.distance_m.back();
+  double worst_gap = 0;
+  for (std::size_t i = 0; i < run.soc_pct.size(); ++i) {
+    worst_gap = std::max(worst_gap, std::abs(run.soc_pct[i] - run.soc_ref_pct[i]));
+    const double progress = run.distance_m[i] / trip_m;
+    // Half way the battery still holds a good part of the charge above the target.
+    if (progress < 0.5) EXPECT_GT(run.soc_pct[i], target + 0.3 * (soc0 - target)) << "at " << run.distance_m[i] << " m";
+    // The target is reached in the last fifth of the trip, not before.
+    if (progress < 0.8) EXPECT_GT(run.soc_pct[i], target + 2) << "at " << run.distance_m[i] << " m";
+  }
+  EXPECT_LT(worst_gap, 6.0) << "the SOC strays from the plan";
+  EXPECT_LE(run.starts / run.distance_km, 0.5);
 }
 
 }  // namespace
