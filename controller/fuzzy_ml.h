@@ -95,7 +95,7 @@ struct FuzzyMlParams {
   double forecast_interval_s = 1.0;
   bool route_known = true;
   double declared_trip_distance_m = 0;  // used when the route is not known (0: TripInfo's)
-  double min_mode_dwell_s = 5.0;
+  double min_mode_dwell_s = 27.637;
   double mode_hysteresis = 0.1;  // activation degree
   double final_soc_target_pct = 25;
   double recent_window_s = 600;
@@ -110,12 +110,12 @@ struct FuzzyMlParams {
   //   s = sustain - (sustain - min) r + soc_feedback_gain (SOC_ref - SOC) / 100
   // r = 1 (the battery lasts) -> cheap battery energy (min); r -> 0 (a long trip, or a
   // start at the target) -> the charge-sustaining value; never below 0.
-  double sustain_equivalence_factor = 2.5;
-  double min_equivalence_factor = 2.0;
-  double soc_feedback_gain = 10;  // per SOC fraction
+  double sustain_equivalence_factor = 3.897;
+  double min_equivalence_factor = 2.975;
+  double soc_feedback_gain = 9.000;  // per SOC fraction
   // Leaving EV for an engine-on mode takes this much more activation than the
   // hysteresis (an engine start is a cost and a nuisance), 0..1.
-  double engine_start_hysteresis = 0.1;
+  double engine_start_hysteresis = 0.000;
   int series_power_levels = PowerSplit::kDefaultSeriesLevels;
   int parallel_torque_levels = PowerSplit::kDefaultParallelLevels;
 };

@@ -2,16 +2,20 @@
 # The blended-trip table of docs/energy-management.md (issue 11): the 20 kWh car from
 # 90 % SOC at 25 °C on trips longer than, and within, the electric range; fuzzy_ml, cdcs
 # and ecms with their default parameters (final SOC target 25 %), and DP re-solved to
-# each controller's own final SOC. Gaps are on the SOC-corrected fuel (the residual
-# between a controller and its DP run is < 0.1 point, so the rate hardly matters).
+# a controller's own final SOC (by default fuzzy_ml's; ecms's too with DP_FOR). Gaps
+# are on the SOC-corrected fuel: against the DP run at the same final SOC the residual
+# is < 0.1 point, so the rate hardly matters; "vs cdcs" and "vs ecms" compare runs that
+# end a few points apart, at the stated rate (247 g/kWh for this car).
 #
 # usage: controller/tuning/blended_table.sh [PHEVSIM_BINARY] [TRIP ...]
 #   PHEVSIM_BINARY  default: build/orchestrator/phevsim
 #   TRIP            cycle:repeat, default: the evaluation trips of issue 11
-#   CONTROLLERS     environment, default "fuzzy_ml cdcs ecms"; DP_FOR (default "fuzzy_ml
-#                   cdcs ecms"): the controllers whose final SOC DP is re-solved to.
+#   CONTROLLERS     environment, default "fuzzy_ml cdcs ecms"; DP_FOR (default
+#                   "fuzzy_ml"): the controllers whose final SOC DP is re-solved to.
 #   FUZZY_EXTRA     environment: text added inside fuzzy_ml { } (e.g. rules_file: "...")
-# Runs one after the other, in-process (DP dominates: a few minutes in all).
+#   SOC0, VEHICLE   environment: start SOC (default 90), vehicle file (the 20 kWh car)
+# Runs one after the other, in-process (DP dominates: about 1 to 2 minutes per DP run
+# from 90 % on the longer trips).
 set -euo pipefail
 here="$(cd "$(dirname "$0")/../.." && pwd)"
 phevsim="${1:-$here/build/orchestrator/phevsim}"
@@ -22,7 +26,7 @@ if [ ${#trips[@]} -eq 0 ]; then
          udds:4 udds:8 artemis_rural:3 artemis_motorway_150:2 tsdc_trip42648_grade:3)
 fi
 controllers=(${CONTROLLERS:-fuzzy_ml cdcs ecms})
-dp_for=" ${DP_FOR:-fuzzy_ml cdcs ecms} "
+dp_for=" ${DP_FOR:-fuzzy_ml} "
 soc0="${SOC0:-90}"
 vehicle="${VEHICLE:-$here/plant/data/vehicles/outlander_phev_20kwh.pbtxt}"
 tmp="$(mktemp -d)"

@@ -44,8 +44,12 @@ namespace {
 constexpr double kNsPerS = 1e9;
 constexpr double kPercent = 100;
 // Drivability bound of the objective: above this many starts per km a trip is penalised
-// (the target is 0.5; the margin covers the evaluation trips' difference).
+// (the target is 0.5 on trips from a full battery; the margin covers the evaluation
+// trips' difference). Charge-sustaining runs from 30 % on short urban cycles are held to
+// a looser bound: there DP itself starts the engine 1 to 4.5 times per km, and the
+// charge-sustaining figure is a fuel comparison with DP, not a drivability target.
 constexpr double kStartsPerKmBound = 0.45;
+constexpr double kChargeSustainingStartsPerKmBound = 2.0;
 // Objective weights: per start per km above the bound, per trip not followed, and of
 // the worst trip's gap beside the mean (gap in per cent).
 constexpr double kStartPenalty_pct_per_start_per_km = 40;
@@ -55,11 +59,11 @@ constexpr double kWorstTripWeight = 0.5;
 constexpr double kFinalSocTolerance_pct = 1.0;
 constexpr double kFinalSocPenalty_pct_per_pct = 2.0;
 constexpr double kFinalSocTarget_pct = 25;
-constexpr int kDefaultEvaluations = 160;
+constexpr int kDefaultEvaluations = 200;
 // The EV reserve's SHORT / LASTS terms cross at 0 and are full at -/+ this, SOC points.
 constexpr double kReservePct = 2.0;
 // Subplex's first step, as a fraction of each parameter's range.
-constexpr double kInitialStepFraction = 0.15;
+constexpr double kInitialStepFraction = 0.2;
 
 struct Parameter {
   const char* name;  // @NAME@ in the template, or a FuzzyMlSpec field
@@ -87,11 +91,11 @@ const std::vector<Parameter>& parameters() {
       {"ON_HIGH_URBAN", true, 0.5, 0, 1},
       {"ON_HIGH_SPEED", true, 0.8, 0, 1},
       {"ABOVE_HIGH_HIGHWAY", true, 0.4, 0, 1},
-      {"sustain_equivalence_factor", false, 2.5, 2.0, 4.0},
-      {"min_equivalence_factor", false, 2.2, 1.0, 3.5},
+      {"sustain_equivalence_factor", false, 2.6, 2.0, 4.0},
+      {"min_equivalence_factor", false, 2.6, 1.0, 3.5},
       {"soc_feedback_gain", false, 10, 0, 40},
-      {"engine_start_hysteresis", false, 0.1, 0, 0.5},
-      {"min_mode_dwell_s", false, 5, 2, 20},
+      {"engine_start_hysteresis", false, 0.15, 0, 0.5},
+      {"min_mode_dwell_s", false, 8, 2, 30},
   };
   return p;
 }
@@ -280,7 +284,9 @@ Score score(Context& ctx, const std::vector<double>& x) {
     s.gap_pct.push_back(gap);
     sum += gap;
     worst = std::max(worst, gap);
-    penalty += kStartPenalty_pct_per_start_per_km * std::max(0.0, r.engine_starts_per_km() - kStartsPerKmBound);
+    const double bound = ctx.scenarios[i].spec.charge_sustaining_test() ? kChargeSustainingStartsPerKmBound
+                                                                        : kStartsPerKmBound;
+    penalty += kStartPenalty_pct_per_start_per_km * std::max(0.0, r.engine_starts_per_km() - bound);
     if (r.cycle_not_followed()) penalty += kNotFollowedPenalty_pct;
     // Off the target (only where the target is reachable: DP ends on it).
     const double target_pct = ctx.reference[i].final_soc_pct();

@@ -214,12 +214,15 @@ FuzzyMlParams params(double dwell_s = 5) {
 }
 
 // A power at 25 km/h where the shipped rules say EV when the battery lasts and an
-// engine-on mode far behind the plan with the battery short (a property of the rules,
-// checked here; the tests below use it to see that the manager feeds them the plan).
-double power_where_the_plan_decides_kW(FuzzyModeSelector& selector) {
+// engine-on mode, by more than the hysteresis needed to leave EV, far behind the plan
+// with the battery short (a property of the rules, checked here; the test below uses it
+// to see that the manager feeds them the plan).
+double power_where_the_plan_decides_kW(FuzzyModeSelector& selector, double leave_ev_margin) {
   for (double power_kW = 2; power_kW <= 60; power_kW += 2) {
-    if (selector.evaluate(25, 15, 15, power_kW).best == Mode::kEv &&
-        selector.evaluate(25, -20, -30, power_kW).best != Mode::kEv)
+    const ModeActivation short_of_charge = selector.evaluate(25, -20, -40, power_kW);
+    const double ev = short_of_charge.degree[static_cast<int>(Mode::kEv)];
+    if (selector.evaluate(25, 12, 12, power_kW).best == Mode::kEv && short_of_charge.best != Mode::kEv &&
+        short_of_charge.degree[static_cast<int>(short_of_charge.best)] >= ev + leave_ev_margin)
       return power_kW;
   }
   return -1;
@@ -232,7 +235,9 @@ double power_where_the_plan_decides_kW(FuzzyModeSelector& selector) {
 TEST(FuzzyMl, ForecastDecidesBetweenEvAndEngine) {
   Fixture f = load(30);
   FuzzyModeSelector selector(shipped_rules());
-  const double power_kW = power_where_the_plan_decides_kW(selector);
+  const FuzzyMlParams defaults = params(0);
+  const double power_kW =
+      power_where_the_plan_decides_kW(selector, defaults.mode_hysteresis + defaults.engine_start_hysteresis);
   ASSERT_GT(power_kW, 0) << "no power at which the shipped rules tell a lasting battery from a short one";
   for (bool lasts : {true, false}) {
     FuzzyMlParams p = params(0);
@@ -459,12 +464,14 @@ TEST(FuzzyMlTrip, AllElectricWhereTheBatteryLasts) {
 
 // A blended trip (WLTC x 3 from 55 %: the trip needs about 50 points in EV, 30 are
 // above the 25 % target): the SOC follows the plan down to the target and reaches it
-// near the end, not early; the engine starts at most 0.5 times per km.
+// near the end, not early; the engine starts at most 0.5 times per km. (It ends within
+// 2 points of the target, above it: the charge of the last engine run is not spent;
+// docs/energy-management.md §7.)
 TEST(FuzzyMlTrip, BlendedTripFollowsThePlanToTheTarget) {
   const double target = 25, soc0 = 55;
   const TripRun run = drive_wltc(3, soc0);
   EXPECT_GT(run.fuel_g, 0.0);
-  EXPECT_NEAR(run.final_soc_pct, target, 1.5);
+  EXPECT_NEAR(run.final_soc_pct, target, 2.0);
   const double trip_m = run.distance_m.back();
   double worst_gap = 0;
   for (std::size_t i = 0; i < run.soc_pct.size(); ++i) {
