@@ -14,6 +14,7 @@
 #                   "fuzzy_ml"): the controllers whose final SOC DP is re-solved to.
 #   FUZZY_EXTRA     environment: text added inside fuzzy_ml { } (e.g. rules_file: "...")
 #   SOC0, VEHICLE   environment: start SOC (default 90), vehicle file (the 20 kWh car)
+#   KEEP_DIR        environment: keep the scenarios and summaries there
 # Runs one after the other, in-process (DP dominates: about 1 to 2 minutes per DP run
 # from 90 % on the longer trips).
 set -euo pipefail
@@ -29,8 +30,11 @@ controllers=(${CONTROLLERS:-fuzzy_ml cdcs ecms})
 dp_for=" ${DP_FOR:-fuzzy_ml} "
 soc0="${SOC0:-90}"
 vehicle="${VEHICLE:-$here/plant/data/vehicles/outlander_phev_20kwh.pbtxt}"
-tmp="$(mktemp -d)"
-trap 'rm -rf "$tmp"' EXIT
+if [ -n "${KEEP_DIR:-}" ]; then
+  tmp="$KEEP_DIR"; mkdir -p "$tmp"
+else
+  tmp="$(mktemp -d)"; trap 'rm -rf "$tmp"' EXIT
+fi
 
 run() {  # name cycle repeat controller-block -> summary path
   local name="$1"
@@ -78,13 +82,13 @@ for trip, ctls in by_trip.items():
     cd = ctls.get("cdcs", (None, None))[0]
     ec = ctls.get("ecms", (None, None))[0]
     for ctl, (s, dp) in ctls.items():
-        mark = " ¹" if s.get("cycle_not_followed") else ""
+        mark = " ¹" if s.get('cycle_not_followed') else ""
         pct = lambda x, y: f"{100 * (x / y - 1):+.1f} %" if y else "–"
         vs_dp = pct(s[K], dp[K]) if dp else "–"
         dp_l = f"{dp[K]:.3f}" if dp else "–"
-        dp_st = f"{dp.get("engine_starts_per_km", 0):.2f}" if dp else "–"
+        dp_st = f"{dp.get('engine_starts_per_km', 0):.2f}" if dp else "–"
         vs_cd = pct(s[K], cd[K]) if cd and ctl != "cdcs" else ""
         vs_ec = pct(s[K], ec[K]) if ec and ctl != "ecms" else ""
         print(f"| {trip.replace(':', ' × ')} | {s['distance_km']:.1f} | {ctl}{mark} | {s[K]:.3f} | {s['final_soc_pct']:.1f} | "
-              f"{s.get("engine_starts_per_km", 0):.2f} | {dp_l} | {dp_st} | {vs_dp} | {vs_cd} | {vs_ec} |")
+              f"{s.get('engine_starts_per_km', 0):.2f} | {dp_l} | {dp_st} | {vs_dp} | {vs_cd} | {vs_ec} |")
 PY
