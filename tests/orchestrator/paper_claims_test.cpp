@@ -87,9 +87,12 @@ TEST(PaperClaims, CombinedFuelRisesWithConstantSpeed) {
 }
 
 // "Higher initial charge levels ... reducing fuel consumption" (Figure 9). Our model
-// disagrees on the paper's 90 / 70 / 50 % WLTC: the 20 kWh battery lasts one WLTC even
-// from 50 % (25 points above the 25 % target, ~5 kWh, against ~4.3 kWh needed), so all
-// three are EV and give the same total. The claim holds once the battery is short.
+// disagrees in part on the paper's 90 / 70 / 50 % WLTC: the 20 kWh battery lasts one WLTC
+// from 90 and 70 % by far, and from 50 % by only about 3.5 points above the 25 % target
+// (~5 kWh against ~4.3 kWh needed). From 90 and 70 % fuzzy_ml drives in EV and the totals
+// are the same; from 50 % its plan sees the reserve within the forecast's error and runs
+// the engine at the last motorway peak, so the total is no lower there (the paper's
+// direction). The claim holds clearly once the battery is short.
 TEST(PaperClaims, HigherInitialSocGivesLessFuelOnlyWhenTheBatteryIsShort) {
   std::map<double, results::RunSummary> paper_starts;
   for (double soc : {90.0, 70.0, 50.0}) {
@@ -98,10 +101,12 @@ TEST(PaperClaims, HigherInitialSocGivesLessFuelOnlyWhenTheBatteryIsShort) {
     paper_starts[soc] = run(r);
   }
   const double total90 = paper_starts[90].total_gasoline_equivalent_l_per_100km();
-  for (auto& [soc, s] : paper_starts) {
+  for (double soc : {90.0, 70.0}) {
+    const results::RunSummary& s = paper_starts[soc];
     EXPECT_LT(s.fuel_l_per_100km(), 0.1) << soc;
     EXPECT_NEAR(s.total_gasoline_equivalent_l_per_100km(), total90, kSameWithin * total90) << soc;
   }
+  EXPECT_GE(paper_starts[50].total_gasoline_equivalent_l_per_100km(), total90 * (1 - kSameWithin));
   double previous_fuel = -1;
   for (double soc : {45.0, 35.0, 30.0}) {  // falling: each run burns more
     Case r;
@@ -164,9 +169,9 @@ TEST(PaperClaims, TehranCyclesFuelPerKmFollowsRoadLoadAndAuxiliaries) {
 // "Compared to the base controller" (abstract: -20 % on WLTC). Where it holds in our
 // model (docs/energy-management.md, 2019 car, SOC-corrected fuel): from 90 % fuzzy_ml
 // is at least as good (it drives the trip in EV; cdcs starts the engine for peaks);
-// from 30 % (charge-sustaining from the start) it is clearly better. From 50 % our
-// fuzzy_ml is worse than cdcs (it starts the engine earlier than the thermostat, which
-// spends the battery first and is credited for it): asserted as the model does it.
+// from 30 % (charge-sustaining from the start) it is clearly better; from 50 % (a trip
+// just longer than the range) the plan makes it better too (before issue 11 it started
+// the engine earlier than the thermostat and was worse).
 TEST(PaperClaims, FuzzyMlAgainstTheBaseControllerOnWltc) {
   const auto corrected = [](double soc, const char* controller) {
     Case r;
@@ -178,7 +183,7 @@ TEST(PaperClaims, FuzzyMlAgainstTheBaseControllerOnWltc) {
   EXPECT_LE(corrected(90, "fuzzy_ml"), corrected(90, "cdcs"));
   const double cs_fuzzy = corrected(30, "fuzzy_ml"), cs_cdcs = corrected(30, "cdcs");
   EXPECT_LT(cs_fuzzy, 0.95 * cs_cdcs) << "charge-sustaining from 30 %: fuzzy_ml at least 5 % better";
-  EXPECT_GT(corrected(50, "fuzzy_ml"), corrected(50, "cdcs")) << "our model: fuzzy_ml worse from 50 %";
+  EXPECT_LT(corrected(50, "fuzzy_ml"), corrected(50, "cdcs")) << "from 50 %: the plan beats the thermostat";
   // On the paper's car from 90 % (both EV but for cdcs' peaks) the gasoline-equivalent
   // total is no worse either; the paper's -20 % needs a base controller that runs the
   // engine on this trip, which ours does not.
