@@ -11,3 +11,6 @@ target_link_libraries(phevsim_controller PUBLIC phevsim_plant PkgConfig::FUZZYLI
 add_library(phevsim_forecaster_training STATIC ${CMAKE_CURRENT_SOURCE_DIR}/training/soc_predictor_training.cpp)
 add_library(phevsim::forecaster_training ALIAS phevsim_forecaster_training)
 target_link_libraries(phevsim_forecaster_training PUBLIC phevsim_controller PRIVATE ${TORCH_LIBRARIES})
+
+# controller/tuning: the recipe of the shipped fuzzy_ml rules and parameters (an executable).
+add_subdirectory(tuning)
