@@ -439,7 +439,7 @@ TripRun drive_wltc(int repeat, double soc0) {
   constexpr uint64_t kSampleEvery = 100;
   for (uint64_t k = 0; k < cycle.steps; ++k) {
     const Measurement m = measure(vehicle, state, cycle, k);
-    const StepRecord r = advance(vehicle, state, m, manager->update(m), kDt_s);
+    const StepRecord r = advance(vehicle, state, cycle, m, manager->update(m));
     run.fuel_g += r.fuel_g;
     run.starts += r.engine_started ? 1 : 0;
     if (k % kSampleEvery == 0) {
