@@ -407,6 +407,7 @@ Command FuzzyMlManager::update(const Measurement& m) {
   signals_.soc_forecast_pct = soc_pred_pct_;
   signals_.mode_activation = activation_.degree;
   signals_.equivalence_factor = s_;
+  signals_.planned_soc_pct = soc_ref_pct_;
   return choice.command;
 }
 

@@ -68,7 +68,7 @@ const std::map<std::string, std::set<std::string>> kSignalsOf = {
     {"ecms", {"equivalence_factor", "candidate_cost_g"}},
     {"fuzzy_ml",
      {"soc_forecast_pct", "activation_ev", "activation_series", "activation_parallel", "activation_engine",
-      "equivalence_factor"}},
+      "equivalence_factor", "planned_soc_pct"}},
     {"dp", {"planned_soc_pct"}},
 };
 const std::vector<std::string> kSignalColumns = {
