@@ -2,7 +2,6 @@
 // (docs/dds-interface.md). START builds the manager from the scenario
 // (make_simulation -> make_energy_manager) and resets it with the trip; each valid
 // Measurement(k), in step order, becomes Command(k).
-#include <map>
 #include <memory>
 
 #include <spdlog/spdlog.h>
@@ -11,6 +10,7 @@
 #include "orchestrator/core/runner.h"
 #include "phevsim_ddsPubSubTypes.h"
 #include "services/convert.h"
+#include "services/scenario_host.h"
 #include "services/service_common.h"
 
 namespace phevsim::services {
@@ -35,37 +35,23 @@ class ControllerService {
         measurement_(node_.reader<dds::VehicleMeasurementPubSubType>(topic::kVehicleMeasurement, TopicKind::kStep)),
         command_(node_.writer<dds::ControlCommandPubSubType>(topic::kControlCommand, TopicKind::kStep)),
         status_writer_(node_.writer<dds::ServiceStatusPubSubType>(topic::kServiceStatus, TopicKind::kState)),
-        status_(status_writer_, dds::ROLE_CONTROLLER, "controller") {}
+        status_(status_writer_, dds::ROLE_CONTROLLER, "controller"),
+        host_(control_, status_, "controller", load, [this](const std::string& id) { forget_instance(command_, id); }) {}
 
   void serve() {
     while (!stop_requested()) {
       node_.inbox().wait_for(std::chrono::milliseconds(kPollPeriod_ms));
-      handle_controls();
+      host_.handle_controls();
       handle_measurements();
       announce_ready();
     }
   }
 
  private:
-  void handle_controls() {
-    controls_.clear();
-    control_.drain(controls_);
-    for (const auto& c : controls_) {
-      const std::string id = id_of(c);
-      if (c.action() == dds::CONTROL_START) {
-        if (hosted_.count(id)) continue;
-        try {
-          hosted_[id] = std::make_unique<HostedController>(c.scenario_path().to_string());
-          spdlog::info("hosting {} ({})", id, hosted_[id]->sim.manager->name());
-        } catch (const std::exception& e) {
-          status_.report(id, 0, dds::STATE_FAILED, std::string("controller cannot load the scenario: ") + e.what());
-        }
-      } else if (hosted_.erase(id) > 0) {
-        status_.report(id, c.k(), dds::STATE_STOPPED, "");
-        status_.forget(id);
-        forget_instance(command_, id);
-      }
-    }
+  static std::unique_ptr<HostedController> load(const dds::ScenarioControl& c) {
+    auto h = std::make_unique<HostedController>(c.scenario_path().to_string());
+    spdlog::info("hosting {} ({})", id_of(c), h->sim.manager->name());
+    return h;
   }
 
   void handle_measurements() {
@@ -73,12 +59,9 @@ class ControllerService {
     measurement_.drain(measurements_);
     for (const auto& m : measurements_) {
       const std::string id = id_of(m);
-      auto it = hosted_.find(id);
-      if (it == hosted_.end()) {
-        spdlog::warn("rejected a measurement of scenario '{}', which this controller does not host", id);
-        continue;
-      }
-      HostedController& h = *it->second;
+      HostedController* found = host_.find(id, "measurement");
+      if (found == nullptr) continue;
+      HostedController& h = *found;
       std::string wrong = check_measurement(m);
       if (wrong.empty() && (!h.ready || m.k() != h.next_k)) {
         wrong = "wrong step, the controller expects step " + std::to_string(h.next_k);
@@ -97,11 +80,7 @@ class ControllerService {
 
   void announce_ready() {
     if (command_.matched_with(node_.peer("plant")) < 1) return;
-    for (auto& [id, h] : hosted_) {
-      if (h->ready) continue;
-      h->ready = true;
-      status_.report(id, 0, dds::STATE_READY, "");
-    }
+    host_.announce_ready();
   }
 
   Node node_;
@@ -110,8 +89,7 @@ class ControllerService {
   Writer<dds::ControlCommand>& command_;
   Writer<dds::ServiceStatus>& status_writer_;
   StatusReporter status_;
-  std::map<std::string, std::unique_ptr<HostedController>> hosted_;
-  std::vector<dds::ScenarioControl> controls_;
+  ScenarioHost<HostedController> host_;
   std::vector<dds::VehicleMeasurement> measurements_;
   dds::ControlCommand command_out_;
 };

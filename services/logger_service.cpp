@@ -20,6 +20,7 @@
 #include "plant/common/error.h"
 #include "scenario.pb.h"
 #include "services/convert.h"
+#include "services/scenario_host.h"
 #include "services/service_common.h"
 
 namespace phevsim::services {
@@ -73,12 +74,13 @@ class LoggerService {
         progress_(node_.writer<dds::LoggerProgressPubSubType>(topic::kLoggerProgress, TopicKind::kStep)),
         summary_(node_.writer<dds::ScenarioSummaryPubSubType>(topic::kScenarioSummary, TopicKind::kState)),
         status_writer_(node_.writer<dds::ServiceStatusPubSubType>(topic::kServiceStatus, TopicKind::kState)),
-        status_(status_writer_, dds::ROLE_LOGGER, "logger") {}
+        status_(status_writer_, dds::ROLE_LOGGER, "logger"),
+        host_(control_, status_, "logger", load, [this](const std::string& id) { forget_instance(summary_, id); }) {}
 
   void serve() {
     while (!stop_requested()) {
       node_.inbox().wait_for(std::chrono::milliseconds(kPollPeriod_ms));
-      handle_controls();
+      host_.handle_controls();
       handle_steps();
       handle_assignments();
       // After new batches, and every poll period while farm scenarios are held (the
@@ -90,25 +92,9 @@ class LoggerService {
   }
 
  private:
-  void handle_controls() {
-    controls_.clear();
-    control_.drain(controls_);
-    for (const auto& c : controls_) {
-      const std::string id = id_of(c);
-      if (c.action() == dds::CONTROL_START) {
-        if (hosted_.count(id)) continue;
-        try {
-          hosted_[id] = std::make_unique<HostedLog>(load_scenario(c.scenario_path().to_string()), c.write_files(),
-                                                    c.output_dir().to_string());
-        } catch (const std::exception& e) {
-          status_.report(id, 0, dds::STATE_FAILED, std::string("logger cannot load the scenario: ") + e.what());
-        }
-      } else if (hosted_.erase(id) > 0) {
-        status_.report(id, c.k(), dds::STATE_STOPPED, "");
-        status_.forget(id);
-        forget_instance(summary_, id);
-      }
-    }
+  static std::unique_ptr<HostedLog> load(const dds::ScenarioControl& c) {
+    return std::make_unique<HostedLog>(load_scenario(c.scenario_path().to_string()), c.write_files(),
+                                       c.output_dir().to_string());
   }
 
   void handle_steps() {
@@ -116,12 +102,9 @@ class LoggerService {
     done_.drain(steps_);
     for (const auto& s : steps_) {
       const std::string id = id_of(s);
-      auto it = hosted_.find(id);
-      if (it == hosted_.end()) {
-        spdlog::warn("rejected a step of scenario '{}', which this logger does not host", id);
-        continue;
-      }
-      HostedLog& h = *it->second;
+      HostedLog* found = host_.find(id, "step");
+      if (found == nullptr) continue;
+      HostedLog& h = *found;
       std::string wrong = check_step_done(s);
       if (wrong.empty() && (h.finished || s.k() != h.next_k)) {
         wrong = "wrong step, the logger expects step " + std::to_string(h.next_k);
@@ -163,7 +146,7 @@ class LoggerService {
         farm_logs_[id] = std::make_unique<HostedLog>(load_scenario_spec(scenario_of(a), "scenario " + id),
                                                      a.write_files(), a.output_dir().to_string(), a.attempt());
       } catch (const std::exception& e) {
-        publish_summary(id, 0, nullptr, std::string("logger cannot load the scenario: ") + e.what());
+        publish_summary(id, 0, nullptr, load_failure("logger", e));
         continue;
       }
       // Batches that arrived before their assignment (another writer, another topic).
@@ -242,11 +225,7 @@ class LoggerService {
   // Ready once a StepDone writer (the plant) is matched.
   void announce_ready() {
     if (done_.matched_with(node_.peer("plant")) < 1) return;
-    for (auto& [id, h] : hosted_) {
-      if (h->ready) continue;
-      h->ready = true;
-      status_.report(id, 0, dds::STATE_READY, "");
-    }
+    host_.announce_ready();
   }
 
   void finish(const std::string& id, HostedLog& h) {
@@ -282,7 +261,7 @@ class LoggerService {
     published_.push_back(id);
     if (published_.size() > kSummariesKept) {
       // Still hosted (a `phevsim run` scenario awaiting STOP): its instance stays.
-      if (hosted_.count(published_.front()) == 0) forget_instance(summary_, published_.front());
+      if (!host_.hosts(published_.front())) forget_instance(summary_, published_.front());
       published_.pop_front();
     }
   }
@@ -296,8 +275,7 @@ class LoggerService {
   Writer<dds::ScenarioSummary>& summary_;
   Writer<dds::ServiceStatus>& status_writer_;
   StatusReporter status_;
-  std::map<std::string, std::unique_ptr<HostedLog>> hosted_;
-  std::vector<dds::ScenarioControl> controls_;
+  ScenarioHost<HostedLog> host_;
   std::vector<dds::StepDone> steps_;
   std::map<std::string, std::unique_ptr<HostedLog>> farm_logs_;
   std::map<std::string, std::vector<dds::StepBatch>> early_;
@@ -308,9 +286,6 @@ class LoggerService {
   uint64_t progress_seq_ = 0;
   std::chrono::steady_clock::time_point last_progress_ = std::chrono::steady_clock::now();
 
-  static int64_t ms_since(std::chrono::steady_clock::time_point t) {
-    return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t).count();
-  }
   dds::ScenarioSummary summary_out_;
 };
 

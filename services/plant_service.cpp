@@ -4,7 +4,6 @@
 // Tick(0) -> publish Measurement(0). Then for each k: with Tick(k) and a valid
 // Command(k) in hand, advance k -> k+1, publish StepDone(k) and at once
 // Measurement(k+1), so that the controller works while the orchestrator ticks.
-#include <map>
 #include <memory>
 
 #include <spdlog/spdlog.h>
@@ -14,6 +13,7 @@
 #include "phevsim_ddsPubSubTypes.h"
 #include "plant/common/error.h"
 #include "services/convert.h"
+#include "services/scenario_host.h"
 #include "services/service_common.h"
 
 namespace phevsim::services {
@@ -42,12 +42,13 @@ class PlantService {
         measurement_(node_.writer<dds::VehicleMeasurementPubSubType>(topic::kVehicleMeasurement, TopicKind::kStep)),
         done_(node_.writer<dds::StepDonePubSubType>(topic::kStepDone, TopicKind::kLog)),
         status_writer_(node_.writer<dds::ServiceStatusPubSubType>(topic::kServiceStatus, TopicKind::kState)),
-        status_(status_writer_, dds::ROLE_PLANT, "plant") {}
+        status_(status_writer_, dds::ROLE_PLANT, "plant"),
+        host_(control_, status_, "plant", load, [this](const std::string& id) { release(id); }) {}
 
   void serve() {
     while (!stop_requested()) {
       node_.inbox().wait_for(std::chrono::milliseconds(kPollPeriod_ms));
-      handle_controls();
+      host_.handle_controls();
       handle_ticks();
       handle_commands();
       announce_ready();
@@ -55,32 +56,20 @@ class PlantService {
   }
 
  private:
-  void handle_controls() {
-    controls_.clear();
-    control_.drain(controls_);
-    for (const auto& c : controls_) {
-      const std::string id = id_of(c);
-      if (c.action() == dds::CONTROL_START) {
-        if (hosted_.count(id)) continue;  // a repeated START (transient local) changes nothing
-        try {
-          auto h = std::make_unique<HostedPlant>(c.scenario_path().to_string());
-          if (h->scenario.sampled.steps != c.steps() || h->scenario.sampled.step_ns != c.step_ns()) {
-            throw Error(ErrorCode::kConfig, c.scenario_path().to_string() +
-                                                ": steps / step_ns differ from the orchestrator's (another file?)");
-          }
-          hosted_[id] = std::move(h);
-          spdlog::info("hosting {} ({} steps)", id, c.steps());
-        } catch (const std::exception& e) {
-          status_.report(id, 0, dds::STATE_FAILED, std::string("plant cannot load the scenario: ") + e.what());
-        }
-      } else if (hosted_.erase(id) > 0) {
-        status_.report(id, c.k(), dds::STATE_STOPPED, "");
-        status_.forget(id);
-        forget_instance(measurement_, id);
-        forget_instance(done_, id);
-        spdlog::info("stopped {}", id);
-      }
+  static std::unique_ptr<HostedPlant> load(const dds::ScenarioControl& c) {
+    auto h = std::make_unique<HostedPlant>(c.scenario_path().to_string());
+    if (h->scenario.sampled.steps != c.steps() || h->scenario.sampled.step_ns != c.step_ns()) {
+      throw Error(ErrorCode::kConfig, c.scenario_path().to_string() +
+                                          ": steps / step_ns differ from the orchestrator's (another file?)");
     }
+    spdlog::info("hosting {} ({} steps)", id_of(c), c.steps());
+    return h;
+  }
+
+  void release(const std::string& id) {
+    forget_instance(measurement_, id);
+    forget_instance(done_, id);
+    spdlog::info("stopped {}", id);
   }
 
   void handle_ticks() {
@@ -88,12 +77,9 @@ class PlantService {
     tick_.drain(ticks_);
     for (const auto& t : ticks_) {
       const std::string id = id_of(t);
-      auto it = hosted_.find(id);
-      if (it == hosted_.end()) {
-        spdlog::warn("rejected a tick of scenario '{}', which this plant does not host", id);
-        continue;
-      }
-      HostedPlant& h = *it->second;
+      HostedPlant* found = host_.find(id, "tick");
+      if (found == nullptr) continue;
+      HostedPlant& h = *found;
       if (!h.ready || t.k() != h.next_k || h.have_tick) {
         status_.reject(id, t.k(), "Tick(" + std::to_string(t.k()) + "): the plant expects Tick(" +
                                       std::to_string(h.next_k) + ") once");
@@ -110,12 +96,9 @@ class PlantService {
     command_.drain(commands_);
     for (const auto& c : commands_) {
       const std::string id = id_of(c);
-      auto it = hosted_.find(id);
-      if (it == hosted_.end()) {
-        spdlog::warn("rejected a command of scenario '{}', which this plant does not host", id);
-        continue;
-      }
-      HostedPlant& h = *it->second;
+      HostedPlant* found = host_.find(id, "command");
+      if (found == nullptr) continue;
+      HostedPlant& h = *found;
       // What the sample says first, then whether it is the one awaited.
       std::string wrong = check_command(c, h.sim.params.engine);
       if (wrong.empty() && c.k() != h.next_k) {
@@ -140,11 +123,7 @@ class PlantService {
         done_.matched_with(node_.peer("orchestrator")) < 1 || done_.matched_with(node_.peer("logger")) < 1) {
       return;
     }
-    for (auto& [id, h] : hosted_) {
-      if (h->ready) continue;
-      h->ready = true;
-      status_.report(id, 0, dds::STATE_READY, "");
-    }
+    host_.announce_ready();
   }
 
   void publish_measurement(const std::string& id, HostedPlant& h) {
@@ -180,8 +159,7 @@ class PlantService {
   Writer<dds::StepDone>& done_;
   Writer<dds::ServiceStatus>& status_writer_;
   StatusReporter status_;
-  std::map<std::string, std::unique_ptr<HostedPlant>> hosted_;
-  std::vector<dds::ScenarioControl> controls_;
+  ScenarioHost<HostedPlant> host_;
   std::vector<dds::Tick> ticks_;
   std::vector<dds::ControlCommand> commands_;
   dds::VehicleMeasurement measurement_out_;

@@ -57,6 +57,10 @@ void install_stop_signal_handlers() {
 
 bool stop_requested() { return g_stop != 0; }
 
+int64_t ms_since(std::chrono::steady_clock::time_point t) {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t).count();
+}
+
 StatusReporter::StatusReporter(Writer<dds::ServiceStatus>& writer, dds::ServiceRole role, const char* role_name)
     : writer_(writer), role_(role), role_name_(role_name) {}
 

@@ -2,6 +2,7 @@
 // signals, status reports with a rate limit, and the scenario ids.
 #pragma once
 
+#include <chrono>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -27,6 +28,9 @@ const char* service_usage();
 // a clean exit removes the participant's shared-memory segments).
 void install_stop_signal_handlers();
 bool stop_requested();
+
+// Whole milliseconds of the steady clock since t (for the waiting loops' timeouts).
+int64_t ms_since(std::chrono::steady_clock::time_point t);
 
 // How often a waiting loop looks at the stop flag when nothing arrives.
 constexpr int kPollPeriod_ms = 100;

@@ -17,6 +17,7 @@
 namespace phevsim {
 namespace {
 namespace edds = eprosima::fastdds::dds;
+using services::ms_since;
 using services::Node;
 using services::TopicKind;
 namespace topic = services::topic;
@@ -29,9 +30,6 @@ constexpr int kLoggerWait_ms = 30000;
 constexpr int kTickResend_ms = 250;
 
 double seconds_since(Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); }
-int64_t ms_since(Clock::time_point t) {
-  return std::chrono::duration_cast<std::chrono::milliseconds>(Clock::now() - t).count();
-}
 
 // Names of the participants that left (goodbye or lease expired).
 class Departures final : public edds::DomainParticipantListener {
