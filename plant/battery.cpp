@@ -164,55 +164,36 @@ struct CellGrid {
 
 CellGrid read_cell_grid(const std::string& path, double cell_capacity_Ah, double charge_transfer_fraction,
                         double resistance_scale) {
-  const CsvTable t =
-      read_csv(path, {"soc", "temperature_K", "ocv_V", "r0_ohm", "r1_ohm", "tau1_s", "capacity_Ah"});
-  const int c_soc = t.column("soc"), c_t = t.column("temperature_K"), c_ocv = t.column("ocv_V");
+  const CsvGrid grid = read_grid(path, "soc", "temperature_K", {"ocv_V", "r0_ohm", "r1_ohm", "tau1_s", "capacity_Ah"});
+  const CsvTable& t = grid.table;
+  const int c_t = t.column("temperature_K"), c_ocv = t.column("ocv_V");
   const int c_r0 = t.column("r0_ohm"), c_r1 = t.column("r1_ohm"), c_tau = t.column("tau1_s");
   const int c_cap = t.column("capacity_Ah");
 
   CellGrid g;
-  for (const auto& r : t.rows) {
-    g.soc.push_back(r[c_soc]);
-    g.temperature_K.push_back(r[c_t]);
-  }
-  for (auto* axis : {&g.soc, &g.temperature_K}) {
-    std::sort(axis->begin(), axis->end());
-    axis->erase(std::unique(axis->begin(), axis->end()), axis->end());
-  }
-  const size_t nx = g.soc.size(), ny = g.temperature_K.size();
-  if (nx < 2 || ny < 2) {
-    throw Error(ErrorCode::kInput, path + ": the cell table needs at least 2 soc values and 2 temperatures (found " +
-                                       std::to_string(nx) + " x " + std::to_string(ny) + ")");
-  }
+  g.soc = grid.row_axis;
+  g.temperature_K = grid.column_axis;
   if (g.soc.front() < 0.0 || g.soc.back() > 1.0) {
     throw Error(ErrorCode::kInput, path + ": column 'soc' is a fraction, allowed 0..1 (found " +
                                        std::to_string(g.soc.front()) + ".." + std::to_string(g.soc.back()) + ")");
   }
-  const size_t n = nx * ny;
-  std::vector<int> line_of(n, 0);
-  g.ocv_V.assign(n, 0.0);
-  g.r_ohm_ohm.assign(n, 0.0);
-  g.r_diff_ohm.assign(n, 0.0);
-  g.tau_s.assign(n, 0.0);
   for (size_t k = 0; k < t.rows.size(); ++k) {
     const auto& r = t.rows[k];
     const std::string where = path + ":" + std::to_string(t.line_numbers[k]) + ": ";
-    const size_t i = std::lower_bound(g.soc.begin(), g.soc.end(), r[c_soc]) - g.soc.begin();
-    const size_t j =
-        std::lower_bound(g.temperature_K.begin(), g.temperature_K.end(), r[c_t]) - g.temperature_K.begin();
-    const size_t idx = i * ny + j;
-    if (line_of[idx] != 0) {
-      throw Error(ErrorCode::kInput, where + "duplicate point soc=" + std::to_string(r[c_soc]) +
-                                         ", temperature_K=" + std::to_string(r[c_t]) + " (first on line " +
-                                         std::to_string(line_of[idx]) + ")");
-    }
-    line_of[idx] = t.line_numbers[k];
     if (!(r[c_t] > 0.0)) throw Error(ErrorCode::kInput, where + "temperature_K must be > 0 (absolute)");
     if (!(r[c_ocv] > 0.0)) throw Error(ErrorCode::kInput, where + "ocv_V must be > 0");
     if (!(r[c_r0] > 0.0)) throw Error(ErrorCode::kInput, where + "r0_ohm must be > 0");
     if (!(r[c_r1] >= 0.0)) throw Error(ErrorCode::kInput, where + "r1_ohm must be >= 0");
     if (!(r[c_tau] > 0.0)) throw Error(ErrorCode::kInput, where + "tau1_s must be > 0");
     if (!(r[c_cap] > 0.0)) throw Error(ErrorCode::kInput, where + "capacity_Ah must be > 0");
+  }
+  const size_t n = grid.row_of.size();
+  g.ocv_V.assign(n, 0.0);
+  g.r_ohm_ohm.assign(n, 0.0);
+  g.r_diff_ohm.assign(n, 0.0);
+  g.tau_s.assign(n, 0.0);
+  for (size_t idx = 0; idx < n; ++idx) {
+    const auto& r = t.rows[grid.row_of[idx]];
     // R scales as 1/capacity for a cell of the same chemistry and design, times the
     // spec's design factor (a power cell against the table's energy cell).
     const double scale = r[c_cap] / cell_capacity_Ah * resistance_scale;
@@ -220,16 +201,6 @@ CellGrid read_cell_grid(const std::string& path, double cell_capacity_Ah, double
     g.r_ohm_ohm[idx] = r[c_r0] * scale / (1.0 + charge_transfer_fraction);
     g.r_diff_ohm[idx] = r[c_r1] * scale;
     g.tau_s[idx] = r[c_tau];
-  }
-  for (size_t i = 0; i < nx; ++i) {
-    for (size_t j = 0; j < ny; ++j) {
-      if (line_of[i * ny + j] == 0) {
-        throw Error(ErrorCode::kInput, path +
-                                           ": grid is not complete (needs every soc x temperature_K): no row for soc=" +
-                                           std::to_string(g.soc[i]) + ", temperature_K=" +
-                                           std::to_string(g.temperature_K[j]));
-      }
-    }
   }
   return g;
 }

@@ -20,12 +20,6 @@ constexpr double kStandstillSpeed_radps = 1e-6;
 // (values written with 7 significant digits).
 constexpr double kRelativeTolerance = 1e-6;
 
-std::vector<double> axis_of(std::vector<double> values) {
-  std::sort(values.begin(), values.end());
-  values.erase(std::unique(values.begin(), values.end()), values.end());
-  return values;
-}
-
 std::string num(double v) { return std::to_string(v); }
 
 // Loss at a grid point with nonzero mechanical power, from the efficiency there.
@@ -69,9 +63,16 @@ MachineParams make_machine_params(const config::ElectricMachineSpec& spec, const
   }
 
   // --- efficiency map --------------------------------------------------------------
-  const CsvTable map = read_csv(map_path, {"speed_rpm", "torque_Nm", "efficiency"});
-  const int c_speed = map.column("speed_rpm"), c_torque = map.column("torque_Nm"), c_eff = map.column("efficiency");
-  const std::vector<double> src_torques = axis_of(map.values("torque_Nm"));
+  const CsvGrid map = read_grid(map_path, "speed_rpm", "torque_Nm", {"efficiency"});
+  const int c_eff = map.table.column("efficiency");
+  for (size_t r = 0; r < map.table.rows.size(); ++r) {
+    const double e = map.table.rows[r][c_eff];
+    if (!(e > 0 && e <= 1)) {
+      throw Error(ErrorCode::kInput, map_path + ":" + std::to_string(map.table.line_numbers[r]) + ": efficiency " +
+                                         num(e) + " outside (0, 1]");
+    }
+  }
+  const std::vector<double>& src_torques = map.column_axis;
   // A map given only for torque >= 0 is mirrored (same losses generating).
   const bool mirror = src_torques.front() >= 0;
   std::vector<double> torques_Nm = src_torques;
@@ -79,43 +80,26 @@ MachineParams make_machine_params(const config::ElectricMachineSpec& spec, const
     for (double t : src_torques) {
       if (t > 0) torques_Nm.push_back(-t);
     }
-    torques_Nm = axis_of(torques_Nm);
+    torques_Nm = distinct_sorted(torques_Nm);
   }
-  const std::vector<double> speeds_rpm = axis_of(map.values("speed_rpm"));
+  const std::vector<double>& speeds_rpm = map.row_axis;
   const size_t ns = speeds_rpm.size(), nt = torques_Nm.size();
   if (ns < 2 || nt < 3) {
     throw Error(ErrorCode::kInput, map_path + ": machine map needs at least 2 speeds and 3 torques");
   }
   if (speeds_rpm.front() < 0) throw Error(ErrorCode::kInput, map_path + ": speeds must be >= 0 rpm");
+  // The source grid's efficiencies on the (mirrored) torque axis.
+  const std::vector<double> src_eff = map.values("efficiency");
+  const size_t src_nt = src_torques.size();
   std::vector<double> eff(ns * nt, 0.0);
-  std::vector<int> seen_line(ns * nt, 0);
-  auto put = [&](size_t i, double torque, double value, int line) {
-    const size_t j = std::lower_bound(torques_Nm.begin(), torques_Nm.end(), torque) - torques_Nm.begin();
-    if (seen_line[i * nt + j] != 0) {
-      throw Error(ErrorCode::kInput, map_path + ":" + std::to_string(line) +
-                                         ": duplicate grid point (same speed and torque as line " +
-                                         std::to_string(seen_line[i * nt + j]) + ")");
-    }
-    seen_line[i * nt + j] = line;
-    eff[i * nt + j] = value;
+  auto column_of = [&](double torque) {
+    return static_cast<size_t>(std::lower_bound(torques_Nm.begin(), torques_Nm.end(), torque) - torques_Nm.begin());
   };
-  for (size_t r = 0; r < map.rows.size(); ++r) {
-    const auto& row = map.rows[r];
-    const int line = map.line_numbers[r];
-    const double e = row[c_eff];
-    if (!(e > 0 && e <= 1)) {
-      throw Error(ErrorCode::kInput, map_path + ":" + std::to_string(line) + ": efficiency " + num(e) +
-                                         " outside (0, 1]");
-    }
-    const size_t i = std::lower_bound(speeds_rpm.begin(), speeds_rpm.end(), row[c_speed]) - speeds_rpm.begin();
-    put(i, row[c_torque], e, line);
-    if (mirror && row[c_torque] > 0) put(i, -row[c_torque], e, line);
-  }
-  for (size_t k = 0; k < ns * nt; ++k) {
-    if (seen_line[k] == 0) {
-      throw Error(ErrorCode::kInput, map_path + ": incomplete grid: no row for speed " + num(speeds_rpm[k / nt]) +
-                                         " rpm, torque " + num(torques_Nm[k % nt]) +
-                                         " N·m (the map must hold every speed x torque pair)");
+  for (size_t i = 0; i < ns; ++i) {
+    for (size_t j = 0; j < src_nt; ++j) {
+      const double t = src_torques[j], e = src_eff[i * src_nt + j];
+      eff[i * nt + column_of(t)] = e;
+      if (mirror && t > 0) eff[i * nt + column_of(-t)] = e;
     }
   }
   std::vector<double> speeds_radps(ns);

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
 #include <vector>
 
 #include "plant/common/csv.h"
@@ -21,68 +22,33 @@ constexpr double kSpeedSweepStep_radps = 0.5;
 // Relative slack when comparing a torque with the WOT curve (rounding of P/w).
 constexpr double kWotRelativeTolerance = 1e-9;
 
-// Unique sorted values of one column.
-std::vector<double> axis_of(const std::vector<double>& values) {
-  std::vector<double> axis = values;
-  std::sort(axis.begin(), axis.end());
-  axis.erase(std::unique(axis.begin(), axis.end()), axis.end());
-  return axis;
-}
-
 }  // namespace
 
 EngineParams make_engine_params(const config::EngineSpec& spec, const std::string& base_dir) {
   EngineParams p;
   const std::string map_path = join_path(base_dir, spec.map_file());
   const std::string wot_path = join_path(base_dir, spec.wot_file());
-  const char* flow_columns[] = {"fuel_gps", "hc_gps", "co_gps", "nox_gps"};
-  const CsvTable map =
-      read_csv(map_path, {"speed_rpm", "torque_Nm", "fuel_gps", "hc_gps", "co_gps", "nox_gps"});
-  const int c_speed = map.column("speed_rpm");
-  const int c_torque = map.column("torque_Nm");
-
+  const std::vector<std::string> flow_columns = {"fuel_gps", "hc_gps", "co_gps", "nox_gps"};
   // Rectilinear grid: every (speed, torque) pair exactly once.
-  const std::vector<double> speeds_rpm = axis_of(map.values("speed_rpm"));
-  const std::vector<double> torques_Nm = axis_of(map.values("torque_Nm"));
-  const size_t ns = speeds_rpm.size(), nt = torques_Nm.size();
-  if (ns < 2 || nt < 2) {
-    throw Error(ErrorCode::kInput, map_path + ": engine map needs at least 2 speeds and 2 torques");
-  }
+  const CsvGrid map = read_grid(map_path, "speed_rpm", "torque_Nm", flow_columns);
+  const std::vector<double>& speeds_rpm = map.row_axis;
+  const std::vector<double>& torques_Nm = map.column_axis;
+  const size_t ns = speeds_rpm.size();
   if (torques_Nm.front() < 0) {
-    throw Error(ErrorCode::kInput, map_path + ":" + std::to_string(map.line_numbers[0]) +
+    throw Error(ErrorCode::kInput, map_path + ":" + std::to_string(map.table.line_numbers[0]) +
                                        ": engine map torques must be >= 0 N·m (brake torque)");
   }
-  std::vector<std::vector<double>> z(4, std::vector<double>(ns * nt, 0.0));
-  std::vector<int> seen_line(ns * nt, 0);
-  for (size_t r = 0; r < map.rows.size(); ++r) {
-    const auto& row = map.rows[r];
-    const size_t i = std::lower_bound(speeds_rpm.begin(), speeds_rpm.end(), row[c_speed]) - speeds_rpm.begin();
-    const size_t j = std::lower_bound(torques_Nm.begin(), torques_Nm.end(), row[c_torque]) - torques_Nm.begin();
-    const std::string where = map_path + ":" + std::to_string(map.line_numbers[r]) + ": ";
-    if (seen_line[i * nt + j] != 0) {
-      throw Error(ErrorCode::kInput, where + "duplicate grid point (same speed and torque as line " +
-                                         std::to_string(seen_line[i * nt + j]) + ")");
-    }
-    seen_line[i * nt + j] = map.line_numbers[r];
-    for (int k = 0; k < 4; ++k) {
-      const double v = row[map.column(flow_columns[k])];
+  for (size_t r = 0; r < map.table.rows.size(); ++r) {
+    for (const auto& column : flow_columns) {
+      const double v = map.table.rows[r][map.table.column(column)];
       if (v < 0) {
-        throw Error(ErrorCode::kInput, where + "column '" + flow_columns[k] + "' is " + std::to_string(v) +
-                                           ", flows must be >= 0 g/s");
-      }
-      z[k][i * nt + j] = v;
-    }
-  }
-  for (size_t i = 0; i < ns; ++i) {
-    for (size_t j = 0; j < nt; ++j) {
-      if (seen_line[i * nt + j] == 0) {
-        throw Error(ErrorCode::kInput, map_path + ": incomplete grid: no row for speed " +
-                                           std::to_string(speeds_rpm[i]) + " rpm, torque " +
-                                           std::to_string(torques_Nm[j]) +
-                                           " N·m (the map must hold every speed x torque pair)");
+        throw Error(ErrorCode::kInput, map_path + ":" + std::to_string(map.table.line_numbers[r]) + ": column '" +
+                                           column + "' is " + std::to_string(v) + ", flows must be >= 0 g/s");
       }
     }
   }
+  std::vector<std::vector<double>> z;
+  for (const auto& column : flow_columns) z.push_back(map.values(column));
   std::vector<double> speeds_radps(ns);
   for (size_t i = 0; i < ns; ++i) speeds_radps[i] = speeds_rpm[i] * units::kRadpsPerRpm;
   const std::string what = map_path + ": engine map";

@@ -1,5 +1,6 @@
 #include "plant/common/csv.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
@@ -100,6 +101,61 @@ CsvTable read_csv(const std::string& path, const std::vector<std::string>& numer
   }
   if (table.rows.empty()) throw Error(ErrorCode::kInput, path + ": no data rows");
   return table;
+}
+
+std::vector<double> distinct_sorted(std::vector<double> values) {
+  std::sort(values.begin(), values.end());
+  values.erase(std::unique(values.begin(), values.end()), values.end());
+  return values;
+}
+
+std::vector<double> CsvGrid::values(const std::string& column) const {
+  const int c = table.column(column);
+  std::vector<double> out(row_of.size());
+  for (size_t k = 0; k < row_of.size(); ++k) out[k] = table.rows[row_of[k]][c];
+  return out;
+}
+
+CsvGrid read_grid(const std::string& path, const std::string& row_axis_column, const std::string& column_axis_column,
+                  const std::vector<std::string>& value_columns) {
+  std::vector<std::string> numeric = {row_axis_column, column_axis_column};
+  numeric.insert(numeric.end(), value_columns.begin(), value_columns.end());
+  CsvGrid g;
+  g.table = read_csv(path, numeric);
+  const CsvTable& t = g.table;
+  g.row_axis = distinct_sorted(t.values(row_axis_column));
+  g.column_axis = distinct_sorted(t.values(column_axis_column));
+  const size_t nx = g.row_axis.size(), ny = g.column_axis.size();
+  if (nx < 2 || ny < 2) {
+    throw Error(ErrorCode::kInput, path + ": the grid needs at least 2 values of " + row_axis_column + " and 2 of " +
+                                       column_axis_column + " (found " + std::to_string(nx) + " x " +
+                                       std::to_string(ny) + ")");
+  }
+  const int cx = t.column(row_axis_column), cy = t.column(column_axis_column);
+  constexpr size_t kNoRow = static_cast<size_t>(-1);
+  g.row_of.assign(nx * ny, kNoRow);
+  auto point = [&](double x, double y) {
+    return row_axis_column + "=" + std::to_string(x) + ", " + column_axis_column + "=" + std::to_string(y);
+  };
+  for (size_t r = 0; r < t.rows.size(); ++r) {
+    const double x = t.rows[r][cx], y = t.rows[r][cy];
+    const size_t i = std::lower_bound(g.row_axis.begin(), g.row_axis.end(), x) - g.row_axis.begin();
+    const size_t j = std::lower_bound(g.column_axis.begin(), g.column_axis.end(), y) - g.column_axis.begin();
+    size_t& row = g.row_of[i * ny + j];
+    if (row != kNoRow) {
+      throw Error(ErrorCode::kInput, path + ":" + std::to_string(t.line_numbers[r]) + ": duplicate grid point " +
+                                         point(x, y) + " (first on line " + std::to_string(t.line_numbers[row]) + ")");
+    }
+    row = r;
+  }
+  for (size_t k = 0; k < nx * ny; ++k) {
+    if (g.row_of[k] == kNoRow) {
+      throw Error(ErrorCode::kInput, path + ": incomplete grid: no row for " + point(g.row_axis[k / ny], g.column_axis[k % ny]) +
+                                         " (the map must hold every " + row_axis_column + " x " + column_axis_column +
+                                         " pair)");
+    }
+  }
+  return g;
 }
 
 }  // namespace phevsim

@@ -26,4 +26,29 @@ struct CsvTable {
 // Error(kInput) with "file:line: ..." on a missing file, a short row or a bad number.
 CsvTable read_csv(const std::string& path, const std::vector<std::string>& numeric_columns);
 
+// A map on a rectilinear grid read from a CSV: one row per grid point, every pair of
+// the two axis columns' values exactly once (engine, machine and cell maps).
+struct CsvGrid {
+  CsvTable table;                   // the rows as read
+  std::vector<double> row_axis;     // the row-axis column's distinct values, increasing
+  std::vector<double> column_axis;  // the column-axis column's, likewise
+  // The table row of grid point (i, j), at index i * column_axis.size() + j.
+  std::vector<size_t> row_of;
+
+  // One column's values at the grid points, row-major: z[i * column_axis.size() + j]
+  // (the layout Table2D takes). Throws Error(kInput) when there is no such column.
+  std::vector<double> values(const std::string& column) const;
+};
+
+// Reads `path` with read_csv (the two axis columns and `value_columns` numeric) and
+// places every row on the grid of the axis columns' distinct values. Throws
+// Error(kInput) naming the file when an axis has fewer than 2 values, with
+// "file:line: " when a grid point is given twice, and naming the missing point when
+// the grid is incomplete.
+CsvGrid read_grid(const std::string& path, const std::string& row_axis_column, const std::string& column_axis_column,
+                  const std::vector<std::string>& value_columns);
+
+// The distinct values, increasing.
+std::vector<double> distinct_sorted(std::vector<double> values);
+
 }  // namespace phevsim
