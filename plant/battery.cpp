@@ -13,14 +13,12 @@
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
 #include "vehicle.pb.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {
 
-constexpr double kSecondsPerHour_s_per_h = 3600.0;
-constexpr double kZeroCelsius_K = 273.15;
 constexpr double kGasConstant_J_per_molK = 8.314;  // value used by Wang et al. 2011, eq. 5
-constexpr double kPercent = 100.0;                  // fraction -> percent
 // Branch time constants span tau1 / kTauSpread .. tau1 * kTauSpread (geometric).
 constexpr double kTauSpread = 3.0;
 // Below this dt/tau the series of -expm1(-x)/x is used (relative error < 1e-16).
@@ -271,8 +269,8 @@ BatteryParams make_battery_params(const config::BatterySpec& spec, const std::st
   p.max_charge_current_A = spec.max_charge_current_a();
   p.min_cell_voltage_V = spec.min_cell_voltage_v();
   p.max_cell_voltage_V = spec.max_cell_voltage_v();
-  p.min_soc_frac = spec.min_soc_pct() / kPercent;
-  p.max_soc_frac = spec.max_soc_pct() / kPercent;
+  p.min_soc_frac = spec.min_soc_pct() / units::kPercentPerFraction;
+  p.max_soc_frac = spec.max_soc_pct() / units::kPercentPerFraction;
   p.heat_capacity_J_per_K = spec.pack_mass_kg() * spec.specific_heat_j_per_kgk();
   p.cooling_conductance_W_per_K = spec.cooling_conductance_w_per_k();
   p.eol_resistance_factor = spec.eol_resistance_factor();
@@ -284,27 +282,27 @@ BatteryParams make_battery_params(const config::BatterySpec& spec, const std::st
 }
 
 BatteryState make_battery_state(const BatteryParams& p, double soc_pct, double temperature_C, double soh_pct) {
-  if (!(soc_pct >= 0.0 && soc_pct <= kPercent)) {
+  if (!(soc_pct >= 0.0 && soc_pct <= units::kPercentPerFraction)) {
     throw Error(ErrorCode::kConfig, "initial SOC " + std::to_string(soc_pct) + " %: allowed 0..100");
   }
-  if (!(soh_pct > 0.0 && soh_pct <= kPercent)) {
+  if (!(soh_pct > 0.0 && soh_pct <= units::kPercentPerFraction)) {
     throw Error(ErrorCode::kConfig, "initial SOH " + std::to_string(soh_pct) + " %: allowed (0, 100]");
   }
-  if (!(temperature_C > -kZeroCelsius_K)) {
+  if (!(temperature_C > -units::kKelvinOffset)) {
     throw Error(ErrorCode::kConfig, "initial battery temperature " + std::to_string(temperature_C) +
                                         " degC is below absolute zero");
   }
   BatteryState s;
-  s.soc_frac = soc_pct / kPercent;
-  s.temperature_K = temperature_C + kZeroCelsius_K;
-  const double soh_frac = soh_pct / kPercent;
+  s.soc_frac = soc_pct / units::kPercentPerFraction;
+  s.temperature_K = temperature_C + units::kKelvinOffset;
+  const double soh_frac = soh_pct / units::kPercentPerFraction;
   s.soh_capacity_frac = soh_frac;                                          // eq. 28
   s.resistance_factor = 1.0 + (p.eol_resistance_factor - 1.0) * (1.0 - soh_frac);  // eq. 29 inverted
   return s;
 }
 
 double battery_capacity_As(const BatteryParams& p, const BatteryState& s) {
-  return p.parallel_cells * p.cell_capacity_Ah * kSecondsPerHour_s_per_h * s.soh_capacity_frac;
+  return p.parallel_cells * p.cell_capacity_Ah * units::kSecondsPerHour * s.soh_capacity_frac;
 }
 
 double battery_capacity_Ah(const BatteryParams& p, const BatteryState& s) {
@@ -405,14 +403,14 @@ BatteryStepResult battery_step(const BatteryParams& p, BatteryState& s, double p
   // Ageing, Wang 2011: Q_loss% = k Ah^z, k = B exp(-Ea / (R T)). Written in the loss already
   // present (so an initial SOH < 100 % continues on the same curve) and integrated exactly
   // over the step at the step's start temperature.
-  const double cell_ah = std::fabs(cell_current_A) * dt_s / kSecondsPerHour_s_per_h;
+  const double cell_ah = std::fabs(cell_current_A) * dt_s / units::kSecondsPerHour;
   s.cell_throughput_Ah += cell_ah;
   if (p.ageing_prefactor > 0.0 && cell_ah > 0.0) {
     const double z = p.ageing_exponent;
     const double log_k = std::log(p.ageing_prefactor) -
                          p.ageing_activation_J_per_mol / (kGasConstant_J_per_molK * temperature_before_K);
     const double d_ah = kAgeingThroughputPerAbsoluteAh * cell_ah * kWangReferenceCellCapacity_Ah / p.cell_capacity_Ah;
-    const double loss_pct = std::max(0.0, kPercent * (1.0 - s.soh_capacity_frac));
+    const double loss_pct = std::max(0.0, units::kPercentPerFraction * (1.0 - s.soh_capacity_frac));
     double d_loss_pct;
     if (loss_pct > 0.0) {
       // Throughput that the law needs to reach today's loss, then the exact increment
@@ -424,18 +422,18 @@ BatteryStepResult battery_step(const BatteryParams& p, BatteryState& s, double p
     } else {
       d_loss_pct = std::exp(log_k + z * std::log(d_ah));  // k d_ah^z from a new cell
     }
-    const double d_loss_frac = d_loss_pct / kPercent;
+    const double d_loss_frac = d_loss_pct / units::kPercentPerFraction;
     s.soh_capacity_frac -= d_loss_frac;
     s.resistance_factor += p.resistance_growth_per_capacity_loss * d_loss_frac;
   }
   return out;
 }
 
-double soh_capacity_pct(const BatteryState& s) { return kPercent * s.soh_capacity_frac; }
+double soh_capacity_pct(const BatteryState& s) { return units::kPercentPerFraction * s.soh_capacity_frac; }
 
 double soh_resistance_pct(const BatteryParams& p, const BatteryState& s) {
   // Eq. 29 with R_cur = rf R_new, R_EOL = eol R_new: R_new cancels.
-  return kPercent * (p.eol_resistance_factor - s.resistance_factor) / (p.eol_resistance_factor - 1.0);
+  return units::kPercentPerFraction * (p.eol_resistance_factor - s.resistance_factor) / (p.eol_resistance_factor - 1.0);
 }
 
 }  // namespace phevsim

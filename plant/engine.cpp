@@ -14,7 +14,6 @@
 namespace phevsim {
 namespace {
 
-constexpr double kRpmPerKrpm = 1000.0;
 // Best-efficiency line: powers every kPowerStep_W from 0 to max power; candidate
 // speeds every kSpeedSweepStep_radps (about 5 rpm) plus the WOT breakpoints.
 constexpr double kPowerStep_W = 500.0;
@@ -97,7 +96,7 @@ EngineParams make_engine_params(const config::EngineSpec& spec, const std::strin
   p.fuel_density_kg_per_L = spec.fuel_density_kg_per_l();
   p.fuel_carbon_mass_fraction = spec.fuel_carbon_mass_fraction();
   p.start_fuel_g = spec.start_fuel_g();
-  p.motoring_fuel_gps_per_radps = spec.motoring_fuel_gps_per_krpm() / (kRpmPerKrpm * units::kRadpsPerRpm);
+  p.motoring_fuel_gps_per_radps = spec.motoring_fuel_gps_per_krpm() / (units::kRpmPerKrpm * units::kRadpsPerRpm);
 
   // Candidate speeds: a fine sweep over [idle, max] plus the WOT breakpoints inside it
   // (max power sits on a breakpoint of the piecewise-linear WOT curve or at an end).

@@ -22,6 +22,7 @@
 #include "services/convert.h"
 #include "services/scenario_host.h"
 #include "services/service_common.h"
+#include "plant/common/units.h"
 
 namespace phevsim::services {
 namespace {
@@ -40,7 +41,7 @@ struct HostedLog {
         trace_on(write_files && scenario.spec.output().write_trace()),
         output_dir(std::move(out_dir)),
         summary(scenario.spec.name(), scenario.sampled.name, scenario.spec.controller().name(),
-                static_cast<double>(scenario.sampled.step_ns) * 1e-9),
+                static_cast<double>(scenario.sampled.step_ns) * units::kSecondsPerNanosecond),
         trace(scenario.sampled.step_ns, scenario.spec.output().trace_every_n_steps(),
               trace_on ? scenario.sampled.steps : 0),
         final_state(initial_state),

@@ -31,7 +31,6 @@ using Clock = std::chrono::steady_clock;
 
 constexpr int kRefreshPeriod_ms = 250;          // display refresh: a few times per second
 constexpr double kOnceDefaultTimeout_s = 30.0;  // --once without --duration: give up after this
-constexpr uint64_t kNsPerS = 1000000000ULL;
 constexpr int kExitNothingSeen = 4;
 
 struct MonitorOptions {
@@ -251,7 +250,7 @@ class Monitor {
         std::printf("monitor: scenario=%s step=%" PRIu64 " steps=%" PRIu64 " time_s=%" PRIu64 ".%09" PRIu64
                     " speed_kmh=%.6g soc_pct=%.9g mode=%s engine_on=%d fuel_g=%.9g steps_per_s=%.0f missed=%" PRIu64
                     "\n",
-                    id.c_str(), w.k1, w.steps, w.time_ns / kNsPerS, w.time_ns % kNsPerS,
+                    id.c_str(), w.k1, w.steps, w.time_ns / units::kWholeNanosecondsPerSecond, w.time_ns % units::kWholeNanosecondsPerSecond,
                     w.speed_mps * units::kKmhPerMps, w.soc_pct, mode_name(static_cast<Mode>(w.mode)),
                     w.engine_on ? 1 : 0, w.fuel_g, w.steps_per_s, w.missed);
         w.printed_k1 = w.k1;

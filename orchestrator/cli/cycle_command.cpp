@@ -21,25 +21,13 @@
 namespace phevsim {
 namespace {
 
-constexpr double kMetresPerKm = 1000.0;
+using units::kMetresPerKm;
 const char* const kColumnGap = "  ";
 
 std::string format(const char* pattern, double value) {
   char buffer[64];
   std::snprintf(buffer, sizeof buffer, pattern, value);
   return buffer;
-}
-
-// A library name, or a CSV file when the argument looks like a path: it contains a
-// '/' or ends in ".csv". A bare word is never looked up in the working folder, so a
-// stray file cannot shadow a library cycle.
-DriveCycle resolve_cycle(const std::string& name_or_file) {
-  const std::string extension = ".csv";
-  const bool is_path =
-      name_or_file.find('/') != std::string::npos ||
-      (name_or_file.size() > extension.size() &&
-       name_or_file.compare(name_or_file.size() - extension.size(), extension.size(), extension) == 0);
-  return is_path ? load_cycle_csv(name_or_file) : library_cycle(name_or_file);
 }
 
 // Rows of cells printed with each column padded to its widest cell: the first column
@@ -91,7 +79,7 @@ int run_stats(const std::vector<std::string>& args) {
   // Load everything first: a bad name fails before anything is printed.
   std::vector<std::pair<std::string, CycleStats>> results;
   for (const auto& c : cycles) {
-    const DriveCycle cycle = resolve_cycle(c);
+    const DriveCycle cycle = named_cycle(c);
     results.emplace_back(cycle.name, cycle_stats(cycle));
   }
 
@@ -125,7 +113,6 @@ int run_stats(const std::vector<std::string>& args) {
 
 // Hilliness when --hilliness-pct is not given: a gently rolling road (RMS grade, %).
 constexpr double kDefaultHillinessRmsGradePct = 2.0;
-constexpr double kPercent = 100.0;
 
 [[noreturn]] void synth_flag_error(const std::string& message) {
   throw Error(ErrorCode::kConfig, "cycle synth: " + message + "; see 'phevsim cycle --help'");
@@ -229,7 +216,7 @@ int run_synth(const std::vector<std::string>& args) {
                                                       "micro-trips from the library cycles: " + sources_text}));
 
   const auto deviation = [](double achieved, double target) {
-    return format("%+.2f %%", kPercent * (achieved - target) / target);
+    return format("%+.2f %%", units::kPercentPerFraction * (achieved - target) / target);
   };
   const double driving_target_s = targets.total_time_s - targets.stop_time_s + 1.0;
   const double to_kmh = units::kSecondsPerHour / kMetresPerKm;

@@ -6,6 +6,7 @@
 #include "orchestrator/core/summary.h"
 #include "plant/common/data_root.h"
 #include "plant/common/files.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 
@@ -19,7 +20,7 @@ results::RunSummary run_in_process(const LoadedScenario& scenario, const std::st
                                    const std::function<void(uint64_t step)>& progress, uint64_t progress_every) {
   const SampledCycle& cycle = scenario.sampled;
   Simulation sim = make_simulation(scenario);
-  const double dt_s = static_cast<double>(cycle.step_ns) * 1e-9;
+  const double dt_s = static_cast<double>(cycle.step_ns) * units::kSecondsPerNanosecond;
   SummaryBuilder summary(scenario.spec.name(), cycle.name, scenario.spec.controller().name(), dt_s);
   const bool write_files = !out_dir.empty();
   const bool trace_on = write_files && scenario.spec.output().write_trace();

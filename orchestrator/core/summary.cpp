@@ -11,20 +11,15 @@
 #include "plant/common/units.h"
 
 namespace phevsim {
-namespace {
-constexpr double kJ_per_MJ = 1e6;
-constexpr double kMetersPerKm = 1000.0;
-constexpr double kGramsPerKg = 1000.0;
-}  // namespace
 
 SummaryBuilder::SummaryBuilder(std::string scenario, std::string cycle, std::string controller, double dt_s)
     : scenario_(std::move(scenario)), cycle_(std::move(cycle)), controller_(std::move(controller)), dt_s_(dt_s) {}
 
 void SummaryBuilder::on_start(const VehicleParams& params, const VehicleState& initial) {
   vehicle_ = params.name;
-  initial_soc_pct_ = initial.battery.soc_frac * 100.0;
+  initial_soc_pct_ = initial.battery.soc_frac * units::kPercentPerFraction;
   final_soc_pct_ = initial_soc_pct_;
-  fuel_density_g_per_L_ = params.engine.fuel_density_kg_per_L * kGramsPerKg;
+  fuel_density_g_per_L_ = params.engine.fuel_density_kg_per_L * units::kGramsPerKg;
   fuel_lhv_J_per_g_ = params.engine.fuel_lhv_J_per_g;
   // Best brake efficiency over the fuel map's grid.
   const Table2D& fuel = params.engine.fuel_gps;
@@ -82,9 +77,9 @@ results::RunSummary SummaryBuilder::finish(const VehicleParams& params, const Ve
   s.set_cycle(cycle_);
   s.set_controller(controller_);
   s.set_steps(steps_);
-  s.set_step_ns(static_cast<uint64_t>(std::llround(dt_s_ * 1e9)));
+  s.set_step_ns(static_cast<uint64_t>(std::llround(dt_s_ * units::kNanosecondsPerSecond)));
   s.set_duration_s(static_cast<double>(steps_) * dt_s_);
-  const double km = distance_m_ / kMetersPerKm;
+  const double km = distance_m_ / units::kMetresPerKm;
   const double per_100km = km > 0 ? 100.0 / km : 0.0;
   s.set_distance_km(km);
   s.set_fuel_l(fuel_g_ / fuel_density_g_per_L_);
@@ -114,31 +109,31 @@ results::RunSummary SummaryBuilder::finish(const VehicleParams& params, const Ve
   s.set_battery_discharge_kwh(battery_discharge_J_ / units::kJoulesPerKwh);
   s.set_battery_charge_kwh(battery_charge_J_ / units::kJoulesPerKwh);
   const double supplied = engine_work_J_ + battery_discharge_J_;
-  s.set_engine_share_pct(supplied > 0 ? 100.0 * engine_work_J_ / supplied : 0.0);
+  s.set_engine_share_pct(supplied > 0 ? units::kPercentPerFraction * engine_work_J_ / supplied : 0.0);
   s.set_speed_error_rms_kmh(steps_ ? std::sqrt(speed_error_sq_ / static_cast<double>(steps_)) : 0.0);
   s.set_speed_error_max_kmh(speed_error_max_);
   s.set_cycle_not_followed(not_followed_);
   auto* e = s.mutable_energy();
-  e->set_fuel_mj(fuel_J_ / kJ_per_MJ);
-  e->set_battery_chemical_mj(chem_J_ / kJ_per_MJ);
-  e->set_engine_loss_mj(engine_loss_J_ / kJ_per_MJ);
-  e->set_generator_loss_mj(gen_loss_J_ / kJ_per_MJ);
-  e->set_motor_loss_mj(motor_loss_J_ / kJ_per_MJ);
-  e->set_gear_loss_mj(gear_loss_J_ / kJ_per_MJ);
-  e->set_battery_loss_mj(battery_loss_J_ / kJ_per_MJ);
-  e->set_auxiliary_mj(aux_J_ / kJ_per_MJ);
-  e->set_brake_loss_mj(brake_J_ / kJ_per_MJ);
-  e->set_road_load_mj(road_J_ / kJ_per_MJ);
-  e->set_kinetic_change_mj(kinetic_J_ / kJ_per_MJ);
-  e->set_unserved_battery_mj(unserved_J_ / kJ_per_MJ);
+  e->set_fuel_mj(fuel_J_ / units::kJoulesPerMegajoule);
+  e->set_battery_chemical_mj(chem_J_ / units::kJoulesPerMegajoule);
+  e->set_engine_loss_mj(engine_loss_J_ / units::kJoulesPerMegajoule);
+  e->set_generator_loss_mj(gen_loss_J_ / units::kJoulesPerMegajoule);
+  e->set_motor_loss_mj(motor_loss_J_ / units::kJoulesPerMegajoule);
+  e->set_gear_loss_mj(gear_loss_J_ / units::kJoulesPerMegajoule);
+  e->set_battery_loss_mj(battery_loss_J_ / units::kJoulesPerMegajoule);
+  e->set_auxiliary_mj(aux_J_ / units::kJoulesPerMegajoule);
+  e->set_brake_loss_mj(brake_J_ / units::kJoulesPerMegajoule);
+  e->set_road_load_mj(road_J_ / units::kJoulesPerMegajoule);
+  e->set_kinetic_change_mj(kinetic_J_ / units::kJoulesPerMegajoule);
+  e->set_unserved_battery_mj(unserved_J_ / units::kJoulesPerMegajoule);
   const double sources = fuel_J_ + chem_J_;
   const double sinks = engine_loss_J_ + gen_loss_J_ + motor_loss_J_ + gear_loss_J_ + battery_loss_J_ + aux_J_ +
                        brake_J_ + road_J_ + kinetic_J_ - unserved_J_;
-  s.set_mean_engine_efficiency_pct(fuel_J_ > 0 ? 100.0 * engine_work_J_ / fuel_J_ : 0.0);
+  s.set_mean_engine_efficiency_pct(fuel_J_ > 0 ? units::kPercentPerFraction * engine_work_J_ / fuel_J_ : 0.0);
   s.set_soc_correction_rate_g_per_kwh(units::kJoulesPerKwh / (best_engine_efficiency_ * kNominalElectricPathEfficiency * fuel_lhv_J_per_g_));
   const double correction_g = battery_terminal_J_ / units::kJoulesPerKwh * s.soc_correction_rate_g_per_kwh();
   s.set_fuel_soc_corrected_l_per_100km((fuel_g_ + correction_g) / fuel_density_g_per_L_ * per_100km);
-  e->set_residual_pct(std::fabs(sources) > 0 ? 100.0 * (sources - sinks) / std::fabs(sources) : 0.0);
+  e->set_residual_pct(std::fabs(sources) > 0 ? units::kPercentPerFraction * (sources - sinks) / std::fabs(sources) : 0.0);
   return s;
 }
 

@@ -7,7 +7,6 @@
 
 namespace phevsim {
 namespace {
-constexpr uint64_t kNsPerS = 1000000000ULL;
 constexpr size_t kBytesPerRow = 320;
 }  // namespace
 
@@ -46,12 +45,12 @@ void TraceWriter::on_step(const Measurement& m, const Command&, const StepRecord
   cumulative_fuel_g_ += r.fuel_g;
   const uint64_t k1 = m.step + 1;
   if (k1 % every_ != 0) return;
-  const double dt_s = static_cast<double>(step_ns_) * 1e-9;
+  const double dt_s = static_cast<double>(step_ns_) * units::kSecondsPerNanosecond;
   const uint64_t t_ns = k1 * step_ns_;
   // time_s as seconds '.' nine digits of nanoseconds (exact, never rounded).
-  append_u(text_, t_ns / kNsPerS);
+  append_u(text_, t_ns / units::kWholeNanosecondsPerSecond);
   char fraction[11];
-  std::snprintf(fraction, sizeof fraction, ".%09" PRIu64, t_ns % kNsPerS);
+  std::snprintf(fraction, sizeof fraction, ".%09" PRIu64, t_ns % units::kWholeNanosecondsPerSecond);
   text_ += fraction;
   text_ += ',';
   append_u(text_, k1);
@@ -59,12 +58,12 @@ void TraceWriter::on_step(const Measurement& m, const Command&, const StepRecord
   append_g(text_, r.target_speed_mps * units::kKmhPerMps, 6);
   append_g(text_, r.speed_mps * units::kKmhPerMps, 6);
   append_g(text_, r.distance_m, 9);
-  append_g(text_, r.grade_frac * 100.0, 4);
+  append_g(text_, r.grade_frac * units::kPercentPerFraction, 4);
   text_ += mode_name(r.mode);
   text_ += r.engine_on ? ",1," : ",0,";
   for (double v : {r.wheel_force_demand_N, r.wheel_force_N, r.friction_brake_N, r.engine_speed_radps * units::kRpmPerRadps,
                    r.engine_torque_Nm, r.front_motor_torque_Nm, r.rear_motor_torque_Nm, r.generator_torque_Nm,
-                   r.battery.terminal_power_W * 1e-3, r.battery.current_A, r.battery.terminal_voltage_V}) {
+                   r.battery.terminal_power_W * units::kKilowattsPerWatt, r.battery.current_A, r.battery.terminal_voltage_V}) {
     append_g(text_, v, 6);
   }
   append_g(text_, r.soc_pct, 9);
@@ -72,7 +71,8 @@ void TraceWriter::on_step(const Measurement& m, const Command&, const StepRecord
   append_g(text_, r.battery.heat_total_W, 6);
   append_g(text_, r.fuel_g / dt_s, 6);
   append_g(text_, cumulative_fuel_g_, 9);
-  for (double v : {r.co2_g / dt_s, r.hc_g / dt_s * 1e3, r.co_g / dt_s * 1e3, r.nox_g / dt_s * 1e3}) append_g(text_, v, 6);
+  for (double v : {r.co2_g / dt_s, r.hc_g / dt_s * units::kMilligramsPerGram, r.co_g / dt_s * units::kMilligramsPerGram,
+                   r.nox_g / dt_s * units::kMilligramsPerGram}) append_g(text_, v, 6);
   text_.back() = '\n';
 }
 

@@ -14,15 +14,11 @@
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
 #include "plant/common/table.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr double kKmhPerMps = 3.6;
-constexpr double kStandingSpeedMps = 0.1 / kKmhPerMps;  // paper Table 2 threshold
-constexpr double kPercentPerFraction = 100.0;
-constexpr double kNsPerS = 1e9;
 constexpr uint64_t kStepNs = 100000000;  // the scenarios' default step, 0.1 s
 const char* const kDefaultVehicle = "plant/data/vehicles/outlander_phev_20kwh.pbtxt";
 
@@ -72,8 +68,6 @@ std::string number(double v) {
   return b;
 }
 
-bool standing(double v_mps) { return v_mps < kStandingSpeedMps; }
-
 bool is_flat(const DriveCycle& c) {
   return std::all_of(c.grade_frac.begin(), c.grade_frac.end(), [](double g) { return g == 0.0; });
 }
@@ -91,12 +85,12 @@ DriveCycle synthetic_cycle(std::mt19937_64& rng) {
     }
   };
   while (static_cast<double>(v.size()) * kSyntheticSample_s < total_s) {
-    const double cruise_mps = uniform(rng, kMinCruiseKmh, kMaxCruiseKmh) / kKmhPerMps;
+    const double cruise_mps = uniform(rng, kMinCruiseKmh, kMaxCruiseKmh) / units::kKmhPerMps;
     ramp_to(cruise_mps, uniform(rng, kMinRamp_mps2, kMaxRamp_mps2));
     const double cruise_s = uniform(rng, kMinCruise_s, kMaxCruise_s);
-    const double ripple_mps = uniform(rng, 0, kMaxRippleKmh) / kKmhPerMps;
+    const double ripple_mps = uniform(rng, 0, kMaxRippleKmh) / units::kKmhPerMps;
     for (double t = kSyntheticSample_s; t <= cruise_s; t += kSyntheticSample_s) {
-      v.push_back(std::max(0.0, cruise_mps + ripple_mps * std::sin(2 * kPi * t / kRipplePeriod_s)));
+      v.push_back(std::max(0.0, cruise_mps + ripple_mps * std::sin(2 * units::kPi * t / kRipplePeriod_s)));
     }
     ramp_to(cruise_mps, kMaxRamp_mps2);
     if (uniform(rng) < kStopShare) {
@@ -121,8 +115,8 @@ AltitudeProfile random_profile(std::mt19937_64& rng) {
   for (int j = 0; j < 2; ++j) {
     p.wavelength_m[j] = uniform(rng, kMinHillWavelength_m, kMaxHillWavelength_m);
     // Steepest grade of a sinusoid = amplitude * 2 pi / wavelength.
-    p.amplitude_m[j] = uniform(rng, 0, kMaxHillGradeFrac) * p.wavelength_m[j] / (2 * kPi);
-    p.phase_rad[j] = uniform(rng, 0, 2 * kPi);
+    p.amplitude_m[j] = uniform(rng, 0, kMaxHillGradeFrac) * p.wavelength_m[j] / (2 * units::kPi);
+    p.phase_rad[j] = uniform(rng, 0, 2 * units::kPi);
   }
   return p;
 }
@@ -199,8 +193,8 @@ SegmentResult simulate_segment(const SegmentPlan& plan, int segment, int rows_pe
   sim.manager->reset(sim.trip);
 
   const SampledCycle& route = sc.sampled;
-  const double dt_s = static_cast<double>(route.step_ns) / kNsPerS;
-  const double floor_pct = sim.params.battery.min_soc_frac * kPercentPerFraction + kSocFloorMarginPct;
+  const double dt_s = static_cast<double>(route.step_ns) / units::kNanosecondsPerSecond;
+  const double floor_pct = sim.params.battery.min_soc_frac * units::kPercentPerFraction + kSocFloorMarginPct;
   std::vector<double> soc_pct(route.steps + 1), soh_pct(route.steps + 1), battery_C(route.steps + 1);
   SegmentResult out;
   // Samples 0 .. last are usable: the SOC there is above the floor.
@@ -289,7 +283,7 @@ DriveCycle with_altitude_profile(const DriveCycle& cycle, const AltitudeProfile&
   }
   const auto altitude_m = [&](double d_m) {
     double a = p.base_grade_frac * d_m;
-    for (int j = 0; j < 2; ++j) a += p.amplitude_m[j] * std::sin(2 * kPi * d_m / p.wavelength_m[j] + p.phase_rad[j]);
+    for (int j = 0; j < 2; ++j) a += p.amplitude_m[j] * std::sin(2 * units::kPi * d_m / p.wavelength_m[j] + p.phase_rad[j]);
     return a;
   };
   DriveCycle out = cycle;
@@ -298,7 +292,7 @@ DriveCycle with_altitude_profile(const DriveCycle& cycle, const AltitudeProfile&
   double d_m = 0.0;
   for (size_t i = 1; i < n; ++i) {
     const double run_m = 0.5 * (cycle.speed_mps[i - 1] + cycle.speed_mps[i]) * (cycle.time_s[i] - cycle.time_s[i - 1]);
-    if (!(standing(cycle.speed_mps[i - 1]) && standing(cycle.speed_mps[i])) && run_m > 0.0) {
+    if (!(is_standing(cycle.speed_mps[i - 1]) && is_standing(cycle.speed_mps[i])) && run_m > 0.0) {
       out.grade_frac[i] = (altitude_m(d_m + run_m) - altitude_m(d_m)) / run_m;
     }
     d_m += run_m;

@@ -14,15 +14,7 @@
 namespace phevsim {
 namespace {
 
-// Same standing threshold as cycle_stats (plant/cycles/drive_cycle.cpp, paper Table 2 stops):
-// below 0.1 km/h the vehicle stands. Computed the same way (km/h / 3.6) so that a
-// 0.1 km/h sample is moving here as there.
-constexpr double kStandingSpeedKmh = 0.1;
-constexpr double kStandingSpeedMps = kStandingSpeedKmh / units::kKmhPerMps;
-constexpr uint64_t kOneSecondNs = 1'000'000'000ULL;
 constexpr double kSamplePeriod_s = 1.0;  // synthesized cycles are 1 Hz tables
-constexpr double kMetresPerKm = 1000.0;
-constexpr double kPercentPerFraction = 100.0;
 
 // --- search -------------------------------------------------------------------------
 // Random Markov walks tried, then single-change refinements of the best one. Each
@@ -72,8 +64,6 @@ constexpr double kMinHillAmplitude = 0.5;  // relative, before scaling to the RM
 constexpr double kMaxHillAmplitude = 1.0;
 constexpr uint64_t kTraceStream = 1;
 constexpr uint64_t kAltitudeStream = 2;
-
-bool standing(double speed_mps) { return speed_mps < kStandingSpeedMps; }
 
 // Random draws. <random>'s distributions are implementation-defined (libstdc++ and
 // libc++ differ); these are not, so one seed gives one cycle with any standard library
@@ -387,7 +377,7 @@ class Synthesizer {
     for (const double scale : {e.speed_scale, e.peak_speed_scale}) {
       if (std::fabs(std::log(scale)) > std::log1p(kMaxSpeedScaleDeviation)) {
         e.failure_kind = "distance and max speed need a speed scale beyond ±25 %";
-        e.why_infeasible = "distance " + number(raw_distance_m / kMetresPerKm) + " km and top speed " +
+        e.why_infeasible = "distance " + number(raw_distance_m / units::kMetresPerKm) + " km and top speed " +
                            number(kmh(spans[peak].max_mps)) + " km/h of the micro-trips need a speed scale of " +
                            number(scale);
         return e;
@@ -395,7 +385,7 @@ class Synthesizer {
     }
     for (size_t m = 0; m < spans.size(); ++m) {
       const double scale = m == peak ? e.peak_speed_scale : e.speed_scale;
-      if (spans[m].min_mps * scale < kStandingSpeedMps) {
+      if (spans[m].min_mps * scale < kStandingBelow_mps) {
         e.failure_kind = e.why_infeasible = "a moving sample would fall below 0.1 km/h";
         return e;
       }
@@ -475,7 +465,7 @@ void add_altitude_profile(const std::vector<double>& speed_mps, double rms_grade
     }
   }
   if (run_sum <= 0.0) return;
-  const double scale = rms_grade_pct / kPercentPerFraction / std::sqrt(squared_sum / run_sum);
+  const double scale = rms_grade_pct / units::kPercentPerFraction / std::sqrt(squared_sum / run_sum);
   for (size_t i = 0; i < n; ++i) {
     (*grade_frac)[i] = round_to((*grade_frac)[i] * scale, kGradeStepsPerFrac);
     (*altitude_m)[i] *= scale;
@@ -490,7 +480,7 @@ double rms_grade_pct_of(const DriveCycle& cycle) {
     squared_sum += cycle.grade_frac[i] * cycle.grade_frac[i] * run_m;
     run_sum += run_m;
   }
-  return run_sum > 0 ? kPercentPerFraction * std::sqrt(squared_sum / run_sum) : 0.0;
+  return run_sum > 0 ? units::kPercentPerFraction * std::sqrt(squared_sum / run_sum) : 0.0;
 }
 
 void require(bool ok, const std::string& message) {
@@ -526,18 +516,18 @@ std::vector<MicroTrip> extract_micro_trips(const DriveCycle& cycle) {
   if (cycle.duration_s() < kSamplePeriod_s) {
     throw Error(ErrorCode::kInput, "micro-trips of cycle '" + cycle.name + "': shorter than 1 s");
   }
-  const std::vector<double> v = sample_cycle(cycle, kOneSecondNs).speed_mps;
+  const std::vector<double> v = sample_cycle(cycle, units::kWholeNanosecondsPerSecond).speed_mps;
   const size_t n = v.size();
   std::vector<MicroTrip> trips;
   size_t i = 0;
   while (i < n) {
     const size_t stop_begin = i;
-    while (i < n && standing(v[i])) ++i;
+    while (i < n && is_standing(v[i])) ++i;
     const size_t move_begin = i;
-    while (i < n && !standing(v[i])) ++i;
+    while (i < n && !is_standing(v[i])) ++i;
     if (i == move_begin || i == n) break;  // no driving left, or the cycle ends moving
     size_t next = i;
-    while (next < n && standing(v[next])) ++next;
+    while (next < n && is_standing(v[next])) ++next;
     MicroTrip t;
     t.source = cycle.name;
     t.index = static_cast<int>(trips.size());
@@ -558,7 +548,7 @@ std::vector<MicroTrip> extract_micro_trips(const DriveCycle& cycle) {
 AccelerationRange acceleration_range(const DriveCycle& cycle) {
   AccelerationRange range;
   if (cycle.duration_s() < kSamplePeriod_s) return range;
-  const std::vector<double> v = sample_cycle(cycle, kOneSecondNs).speed_mps;
+  const std::vector<double> v = sample_cycle(cycle, units::kWholeNanosecondsPerSecond).speed_mps;
   for (size_t i = 1; i < v.size(); ++i) {
     range.max_acceleration_mps2 = std::max(range.max_acceleration_mps2, (v[i] - v[i - 1]) / kSamplePeriod_s);
     range.max_deceleration_mps2 = std::max(range.max_deceleration_mps2, (v[i - 1] - v[i]) / kSamplePeriod_s);
@@ -605,14 +595,14 @@ void validate_synth_targets(const SynthTargets& t) {
               " s leaves too little driving for " + std::to_string(t.stops) +
               " stops; allowed: total - stop time >= stops - 1 s");
   require(std::isfinite(t.distance_m) && t.distance_m > 0,
-          "distance " + number(t.distance_m / kMetresPerKm) + " km; allowed: > 0");
+          "distance " + number(t.distance_m / units::kMetresPerKm) + " km; allowed: > 0");
   require(std::isfinite(t.max_speed_kmh) && t.max_speed_kmh > 0,
           "max speed " + number(t.max_speed_kmh) + " km/h; allowed: > 0");
   require(std::isfinite(t.hilliness_rms_grade_pct) && t.hilliness_rms_grade_pct >= 0 &&
               t.hilliness_rms_grade_pct <= kMaxHillinessRmsGradePct,
           "hilliness " + number(t.hilliness_rms_grade_pct) + " % RMS grade; allowed: 0 ... " +
               number(kMaxHillinessRmsGradePct));
-  const double to_kmh = units::kSecondsPerHour / kMetresPerKm;
+  const double to_kmh = units::kSecondsPerHour / units::kMetresPerKm;
   const double average_kmh = t.distance_m / t.total_time_s * to_kmh;
   const double average_driving_kmh = t.distance_m / driving_time_s * to_kmh;
   const auto agrees = [](double given, double implied) {
@@ -621,13 +611,13 @@ void validate_synth_targets(const SynthTargets& t) {
   if (t.average_speed_kmh) {
     require(agrees(*t.average_speed_kmh, average_kmh),
             "average speed " + number(*t.average_speed_kmh) + " km/h contradicts distance / total time = " +
-                number(t.distance_m / kMetresPerKm) + " km / " + number(t.total_time_s) + " s = " +
+                number(t.distance_m / units::kMetresPerKm) + " km / " + number(t.total_time_s) + " s = " +
                 number(average_kmh) + " km/h; allowed: within 5 % of it");
   }
   if (t.average_driving_speed_kmh) {
     require(agrees(*t.average_driving_speed_kmh, average_driving_kmh),
             "average driving speed " + number(*t.average_driving_speed_kmh) +
-                " km/h contradicts distance / driving time = " + number(t.distance_m / kMetresPerKm) + " km / " +
+                " km/h contradicts distance / driving time = " + number(t.distance_m / units::kMetresPerKm) + " km / " +
                 number(driving_time_s) + " s = " + number(average_driving_kmh) + " km/h; allowed: within 5 % of it");
   }
   require(t.max_speed_kmh > average_driving_kmh,

@@ -15,24 +15,14 @@
 namespace phevsim {
 namespace {
 
-// Below this speed the vehicle is standing (paper Table 2 stop definition, PROVENANCE.md).
-constexpr double kStandingSpeedKmh = 0.1;
-// Same threshold in m/s. Loaded km/h values are divided by units::kKmhPerMps exactly as here,
-// so a 0.1 km/h sample compares equal to the threshold (moving), as in km/h.
-constexpr double kStandingSpeedMps = kStandingSpeedKmh / units::kKmhPerMps;
 // Steepest accepted road grade (rise over run): ±50 % is far beyond any public road
 // (the steepest are ~35 %), so anything larger is a unit or data error.
 constexpr double kMaxGradeFrac = 0.5;
-constexpr double kPercentPerFraction = 100.0;
-constexpr double kNsPerS = 1e9;
-constexpr double kMetresPerKm = 1000.0;
 // Sample spacing of constant-speed cycles.
 constexpr double kConstantCycleSampleStep_s = 1.0;
 
 const char* const kLibrarySubdir = "plant/data/cycles";
 const char* const kCycleExtension = ".csv";
-
-bool standing(double speed_mps) { return speed_mps < kStandingSpeedMps; }
 
 std::string number(double value) {
   char buffer[32];
@@ -127,7 +117,7 @@ DriveCycle load_cycle_csv(const std::string& path) {
     cycle.speed_mps.push_back(speed * speed_to_mps);
     if (grade_source == GradeSource::kFraction || grade_source == GradeSource::kPercent) {
       const double grade_frac =
-          grade_source == GradeSource::kPercent ? row[grade_col] / kPercentPerFraction : row[grade_col];
+          grade_source == GradeSource::kPercent ? row[grade_col] / units::kPercentPerFraction : row[grade_col];
       if (std::fabs(grade_frac) > kMaxGradeFrac) {
         throw Error(ErrorCode::kInput, where(table, i) + grade_column + " " + number(row[grade_col]) +
                                            " is a grade of " + number(grade_frac) + " rise/run, beyond ±" +
@@ -141,10 +131,10 @@ DriveCycle load_cycle_csv(const std::string& path) {
   if (grade_source == GradeSource::kAltitude) {
     // grade_frac[i] is the grade of the interval ending at sample i (FASTSim's convention,
     // which the TSDC trace follows): rise over the distance travelled since sample i-1.
-    // A standing interval (both ends below kStandingSpeedKmh) has grade 0 and its altitude
+    // A standing interval (both ends below kStandingBelow_kmh) has grade 0 and its altitude
     // change is ignored: GPS altitude drifts while standing and there is no run to divide by.
     for (size_t i = 1; i < rows; ++i) {
-      if (standing(cycle.speed_mps[i - 1]) && standing(cycle.speed_mps[i])) continue;
+      if (is_standing(cycle.speed_mps[i - 1]) && is_standing(cycle.speed_mps[i])) continue;
       const double run_m = interval_distance_m(cycle.time_s[i] - cycle.time_s[i - 1], cycle.speed_mps[i - 1],
                                                cycle.speed_mps[i]);
       const double rise_m = table.rows[i][grade_col] - table.rows[i - 1][grade_col];
@@ -189,6 +179,17 @@ DriveCycle library_cycle(const std::string& name) {
                                        " (or give the path of a CSV file)");
   }
   return load_cycle_csv(join_path(cycle_library_dir(), name + kCycleExtension));
+}
+
+bool names_cycle_file(const std::string& name_or_file) {
+  const std::string extension = kCycleExtension;
+  return name_or_file.find('/') != std::string::npos ||
+         (name_or_file.size() > extension.size() &&
+          name_or_file.compare(name_or_file.size() - extension.size(), extension.size(), extension) == 0);
+}
+
+DriveCycle named_cycle(const std::string& name_or_file) {
+  return names_cycle_file(name_or_file) ? load_cycle_csv(name_or_file) : library_cycle(name_or_file);
 }
 
 DriveCycle constant_speed_cycle(double speed_kmh, double duration_s, double ramp_mps2) {
@@ -267,16 +268,16 @@ CycleStats cycle_stats(const DriveCycle& cycle) {
     // stop time (WLTC class 3b: 235 s over 1801 samples), so driving + stop time is one
     // sample period longer than the total time.
     const double weight_s = i + 1 < n ? cycle.time_s[i + 1] - cycle.time_s[i] : cycle.time_s[i] - cycle.time_s[i - 1];
-    (standing(cycle.speed_mps[i]) ? stats.stop_time_s : stats.driving_time_s) += weight_s;
+    (is_standing(cycle.speed_mps[i]) ? stats.stop_time_s : stats.driving_time_s) += weight_s;
     if (i == 0) continue;
-    if (!standing(cycle.speed_mps[i - 1]) && standing(cycle.speed_mps[i])) ++stats.stops;
+    if (!is_standing(cycle.speed_mps[i - 1]) && is_standing(cycle.speed_mps[i])) ++stats.stops;
     const double run_m =
         interval_distance_m(cycle.time_s[i] - cycle.time_s[i - 1], cycle.speed_mps[i - 1], cycle.speed_mps[i]);
     stats.distance_m += run_m;
     const double rise_m = cycle.grade_frac[i] * run_m;  // grade_frac[i]: interval ending at i
     (rise_m > 0.0 ? stats.elevation_gain_m : stats.elevation_loss_m) += std::fabs(rise_m);
   }
-  const double to_kmh = units::kSecondsPerHour / kMetresPerKm;
+  const double to_kmh = units::kSecondsPerHour / units::kMetresPerKm;
   stats.average_speed_kmh = stats.total_time_s > 0.0 ? stats.distance_m / stats.total_time_s * to_kmh : 0.0;
   stats.average_driving_speed_kmh =
       stats.driving_time_s > 0.0 ? stats.distance_m / stats.driving_time_s * to_kmh : 0.0;
@@ -290,12 +291,12 @@ SampledCycle sample_cycle(const DriveCycle& cycle, uint64_t step_ns) {
     throw Error(ErrorCode::kInput,
                 "sampling cycle '" + cycle.name + "': needs at least 2 samples with time, speed and grade each");
   }
-  const uint64_t duration_ns = static_cast<uint64_t>(std::llround(cycle.duration_s() * kNsPerS));
+  const uint64_t duration_ns = static_cast<uint64_t>(std::llround(cycle.duration_s() * units::kNanosecondsPerSecond));
   const uint64_t steps = duration_ns / step_ns;
   if (steps == 0) {
     throw Error(ErrorCode::kInput, "sampling cycle '" + cycle.name + "': its " + number(cycle.duration_s()) +
                                        " s are shorter than one step of " +
-                                       number(static_cast<double>(step_ns) / kNsPerS) + " s");
+                                       number(static_cast<double>(step_ns) / units::kNanosecondsPerSecond) + " s");
   }
   // Distance of the trace at each knot, to integrate the piecewise-linear speed exactly.
   std::vector<double> knot_distance_m(n, 0.0);
@@ -314,7 +315,7 @@ SampledCycle sample_cycle(const DriveCycle& cycle, uint64_t step_ns) {
   for (uint64_t k = 0; k <= steps; ++k) {
     // Time is k * step in integer ns (docs/architecture.md rule 3); converted to s only to interpolate.
     // Division by 1e9 is exact for whole seconds, so samples fall exactly on 1 Hz knots.
-    const double t_s = cycle.time_s.front() + static_cast<double>(k * step_ns) / kNsPerS;
+    const double t_s = cycle.time_s.front() + static_cast<double>(k * step_ns) / units::kNanosecondsPerSecond;
     int i = 0;
     double weight = 0.0;
     locate(cycle.time_s, t_s, &i, &weight);

@@ -7,6 +7,8 @@
 #include <string>
 #include <vector>
 
+#include "plant/common/units.h"
+
 namespace phevsim {
 
 // A cycle as read: samples at strictly increasing times (any spacing).
@@ -29,12 +31,25 @@ std::string cycle_library_dir();
 std::vector<std::string> library_cycle_names();
 // Throws Error(kInput) listing the valid names when `name` is unknown.
 DriveCycle library_cycle(const std::string& name);
+// A cycle named by a user: a CSV file when the argument looks like a path (it contains
+// a '/' or ends in ".csv"), else a library name. A bare word is never looked up in the
+// working folder, so a stray file cannot shadow a library cycle.
+bool names_cycle_file(const std::string& name_or_file);
+DriveCycle named_cycle(const std::string& name_or_file);
 
 // A start from rest at `ramp_mps2` up to `speed_kmh`, then held until `duration_s`.
 DriveCycle constant_speed_cycle(double speed_kmh, double duration_s, double ramp_mps2);
 
 // The cycle `times` times back to back.
 DriveCycle repeat_cycle(const DriveCycle& cycle, int times);
+
+// Below this speed the vehicle is standing (paper Table 2 stop definition, PROVENANCE.md).
+constexpr double kStandingBelow_kmh = 0.1;
+// Same threshold in m/s. Loaded km/h values are divided by units::kKmhPerMps exactly as here,
+// so a 0.1 km/h sample compares equal to the threshold (moving), as in km/h.
+constexpr double kStandingBelow_mps = kStandingBelow_kmh / units::kKmhPerMps;
+// The one test of standing (cycle statistics, synthesis, the forecaster's dataset).
+inline bool is_standing(double speed_mps) { return speed_mps < kStandingBelow_mps; }
 
 // Paper Table 2. A stop is a transition from moving to standing (< 0.1 km/h),
 // the final stop included; stop time counts standing time.

@@ -14,12 +14,11 @@
 #include "plant/common/csv.h"
 #include "plant/common/error.h"
 #include "vehicle.pb.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {
 
-constexpr double kZeroCelsius_K = 273.15;
-constexpr double kSecondsPerHour_s = 3600.0;
 constexpr double kGasConstant_J_per_molK = 8.314;  // as in Wang et al. 2011
 constexpr int kSeries = 80;
 constexpr int kParallel = 1;
@@ -49,7 +48,7 @@ config::BatterySpec test_spec() {
 
 BatteryParams params_of(const config::BatterySpec& spec) { return make_battery_params(spec, cells_dir()); }
 
-double kelvin_to_celsius(double t_K) { return t_K - kZeroCelsius_K; }
+double kelvin_to_celsius(double t_K) { return t_K - units::kKelvinOffset; }
 
 // One row of the published cell table, read independently of the model.
 struct CellRow {
@@ -110,7 +109,7 @@ TEST(Battery, SocChangeOnDischargeEqualsChargeOverCapacity) {
     ASSERT_GT(r.current_A, 0.0);
     charge_As += r.current_A * dt_s;
   }
-  const double capacity_As = kParallel * kCellCapacity_Ah * kSecondsPerHour_s;
+  const double capacity_As = kParallel * kCellCapacity_Ah * units::kSecondsPerHour;
   EXPECT_NEAR(soc0 - s.soc_frac, charge_As / capacity_As, 1e-9 * (soc0 - s.soc_frac));
 }
 
@@ -128,7 +127,7 @@ TEST(Battery, SocChangeOnChargeIncludesFaradayEfficiency) {
     ASSERT_LT(r.current_A, 0.0);
     charge_As += -r.current_A * dt_s;
   }
-  const double capacity_As = kParallel * kCellCapacity_Ah * kSecondsPerHour_s;
+  const double capacity_As = kParallel * kCellCapacity_Ah * units::kSecondsPerHour;
   EXPECT_NEAR(s.soc_frac - soc0, 0.97 * charge_As / capacity_As, 1e-9 * (s.soc_frac - soc0));
 }
 
@@ -286,9 +285,9 @@ TEST(Battery, RestingPackRelaxesExponentiallyToAmbient) {
   const double time_constant_s = kPackMass_kg * kSpecificHeat_J_per_kgK / spec.cooling_conductance_w_per_k();
   for (double dt_s : {0.1, 10.0, 600.0}) {
     BatteryState s = make_battery_state(p, 50.0, kelvin_to_celsius(320.0), 100.0);
-    const int steps = static_cast<int>(std::lround(3600.0 / dt_s));
+    const int steps = static_cast<int>(std::lround(units::kSecondsPerHour / dt_s));
     for (int k = 0; k < steps; ++k) battery_step(p, s, 0.0, ambient_K, dt_s);
-    const double expected_K = ambient_K + 20.0 * std::exp(-3600.0 / time_constant_s);
+    const double expected_K = ambient_K + 20.0 * std::exp(-units::kSecondsPerHour / time_constant_s);
     EXPECT_NEAR(s.temperature_K, expected_K, 1e-9 * 20.0) << "dt " << dt_s;
   }
 }
@@ -316,7 +315,7 @@ TEST(Battery, Soh80GivesEightyPercentCapacityAndBothSohAgree) {
   const BatteryParams p = params_of(spec);
   BatteryState s = make_battery_state(p, 70.0, kelvin_to_celsius(293.0), 80.0);
   EXPECT_NEAR(battery_capacity_Ah(p, s), 0.8 * kParallel * kCellCapacity_Ah, 1e-12);
-  EXPECT_NEAR(battery_capacity_As(p, s), 0.8 * kParallel * kCellCapacity_Ah * kSecondsPerHour_s, 1e-8);
+  EXPECT_NEAR(battery_capacity_As(p, s), 0.8 * kParallel * kCellCapacity_Ah * units::kSecondsPerHour, 1e-8);
   EXPECT_NEAR(soh_capacity_pct(s), 80.0, 1e-12);
   EXPECT_NEAR(soh_resistance_pct(p, s), 80.0, 1e-12);
 
@@ -324,8 +323,8 @@ TEST(Battery, Soh80GivesEightyPercentCapacityAndBothSohAgree) {
   BatteryState d = s;
   double charge_As = 0.0;
   for (int k = 0; k < 600; ++k) charge_As += battery_step(p, d, 20e3, 293.0, 1.0).current_A * 1.0;
-  EXPECT_NEAR(charge_As / (s.soc_frac - d.soc_frac), 0.8 * kCellCapacity_Ah * kSecondsPerHour_s,
-              1e-9 * kCellCapacity_Ah * kSecondsPerHour_s);
+  EXPECT_NEAR(charge_As / (s.soc_frac - d.soc_frac), 0.8 * kCellCapacity_Ah * units::kSecondsPerHour,
+              1e-9 * kCellCapacity_Ah * units::kSecondsPerHour);
 
   // Eq. 29 read back from a measured resistance: R_cur between R_new and R_EOL = 2 R_new.
   BatteryState fresh = make_battery_state(p, 50.0, kelvin_to_celsius(293.0), 100.0);
@@ -354,7 +353,7 @@ TEST(Battery, CycleCapacityLossFollowsWangLaw) {
   double abs_Ah = 0.0;
   for (int k = 0; k < 3600; ++k) {
     const double request_W = k < 1800 ? 6e3 : -6e3;
-    abs_Ah += std::fabs(battery_step(p, s, request_W, t_K, 1.0).current_A) / kSecondsPerHour_s / kParallel;
+    abs_Ah += std::fabs(battery_step(p, s, request_W, t_K, 1.0).current_A) / units::kSecondsPerHour / kParallel;
   }
   // Wang's A is the Ah of their 2.2 Ah A123 cell: the same equivalent full cycles on ours.
   const double cycle_Ah = 0.5 * abs_Ah * 2.2 / kCellCapacity_Ah;
@@ -385,7 +384,7 @@ TEST(Battery, AgeingFromInitialSohContinuesOnTheWangCurve) {
   double abs_Ah = 0.0;
   for (int k = 0; k < 7200; ++k) {
     const double request_W = (k / 900) % 2 == 0 ? 4e3 : -4e3;  // ~14 A: heats the pack < 0.02 K
-    abs_Ah += std::fabs(battery_step(p, s, request_W, t_K, 1.0).current_A) / kSecondsPerHour_s / kParallel;
+    abs_Ah += std::fabs(battery_step(p, s, request_W, t_K, 1.0).current_A) / units::kSecondsPerHour / kParallel;
   }
   const double a2_Ah = 0.5 * abs_Ah * 2.2 / kCellCapacity_Ah;
   const double loss_pct = 100.0 - soh_capacity_pct(s);
@@ -434,7 +433,7 @@ TEST(Battery, SocAndCellVoltageStayInsideTheirWindowsUnderOverRequests) {
   for (double dt_s : {0.01, 1.0, 10.0}) {
     BatteryState s = make_battery_state(p, 40.0, 25.0, 100.0);
     bool reached_voltage_limit = false;
-    const int steps = static_cast<int>(4.0 * kSecondsPerHour_s / dt_s);
+    const int steps = static_cast<int>(4.0 * units::kSecondsPerHour / dt_s);
     for (int k = 0; k < steps; ++k) {
       const BatteryStepResult r = battery_step(p, s, 1e6, 298.15, dt_s);
       ASSERT_TRUE(r.limited);

@@ -20,7 +20,6 @@
 namespace phevsim {
 namespace {
 
-constexpr double kWPerkW = 1000.0;
 // Paper Table 1 (and facts file S3): 99 kW @ 4500 rpm, 211 N·m @ 4500 rpm.
 constexpr double kPaperMaxPower_W = 99e3;
 constexpr double kPaperMaxTorque_Nm = 211.0;
@@ -39,7 +38,7 @@ const EngineParams& engine() {
 }
 
 double bsfc_g_per_kWh(const EngineFlows& f, double speed_radps) {
-  return units::kSecondsPerHour * f.fuel_gps / (f.torque_Nm * speed_radps / kWPerkW);
+  return units::kSecondsPerHour * f.fuel_gps / (f.torque_Nm * speed_radps / units::kWattsPerKw);
 }
 
 TEST(Engine, MaxPowerAndTorqueMatchPaperTable1) {

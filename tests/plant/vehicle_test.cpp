@@ -10,6 +10,7 @@
 #include "scenario.pb.h"
 #include "support/vehicle_files.h"
 #include "vehicle.pb.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {
@@ -49,14 +50,14 @@ TEST(Vehicle, CoastDownDecelerationMatchesTheCoefficients) {
   f.scenario.set_payload_kg(cd.test_mass_kg() - f.spec.chassis().mass_kg());
   f.params = make_vehicle_params(f.spec, testing::vehicle_dir(), f.scenario);
   VehicleState s = make_vehicle_state(f.params, f.scenario);
-  s.speed_mps = 120 / 3.6;
+  s.speed_mps = 120 / units::kKmhPerMps;
   int checked = 0;
-  while (s.speed_mps > 10 / 3.6) {
+  while (s.speed_mps > 10 / units::kKmhPerMps) {
     const double v0 = s.speed_mps;
     const StepRecord r = advance(f.params, s, testing::step_clock(kStep_ns), coasting(f.params, s), Command{});
     const double expected = -(cd.f0_n() + cd.f1_n_per_mps() * v0 + cd.f2_n_per_mps2() * v0 * v0) /
                             f.params.equivalent_mass_kg;
-    ASSERT_NEAR(r.acceleration_mps2, expected, 1e-3 * std::fabs(expected)) << "at " << v0 * 3.6 << " km/h";
+    ASSERT_NEAR(r.acceleration_mps2, expected, 1e-3 * std::fabs(expected)) << "at " << v0 * units::kKmhPerMps << " km/h";
     ++checked;
   }
   EXPECT_GT(checked, 100);
@@ -67,9 +68,9 @@ TEST(Vehicle, CoastDownDecelerationMatchesTheCoefficients) {
 TEST(Vehicle, RoadLoadAtTestMassMatchesThePublishedTable) {
   Fixture f = load();
   const double mass = f.spec.road_load().coast_down().test_mass_kg();
-  EXPECT_NEAR(road_load_force_N(f.params.road, mass, 50 / 3.6, 0, 0, true), 317.1, 0.2);
-  EXPECT_NEAR(road_load_force_N(f.params.road, mass, 100 / 3.6, 0, 0, true), 657.8, 0.2);
-  EXPECT_NEAR(road_load_force_N(f.params.road, mass, 130 / 3.6, 0, 0, true), 954.2, 0.2);
+  EXPECT_NEAR(road_load_force_N(f.params.road, mass, 50 / units::kKmhPerMps, 0, 0, true), 317.1, 0.2);
+  EXPECT_NEAR(road_load_force_N(f.params.road, mass, 100 / units::kKmhPerMps, 0, 0, true), 657.8, 0.2);
+  EXPECT_NEAR(road_load_force_N(f.params.road, mass, 130 / units::kKmhPerMps, 0, 0, true), 954.2, 0.2);
   // Downhill the grade force is negative and equals m g sin(atan(grade)).
   const double flat = road_load_force_N(f.params.road, mass, 20, 0, 0, true);
   const double down = road_load_force_N(f.params.road, mass, 20, 0, -0.05, true);
@@ -91,7 +92,7 @@ TEST(Vehicle, AtConstantSpeedTractivePowerEqualsRoadLoad) {
       const Measurement m = measure(f.params, s, cycle, k);
       r = advance(f.params, s, cycle, m, Command{Mode::kEv, 0, 0});
     }
-    const double v = kmh / 3.6;
+    const double v = kmh / units::kKmhPerMps;
     EXPECT_NEAR(r.speed_mps, v, 0.01) << kmh;
     const double road_W = road_load_force_N(f.params.road, f.params.mass_kg, v, 0, 0, true) * v;
     EXPECT_NEAR(r.wheel_force_N * r.speed_mps, road_W, 0.005 * road_W) << kmh;

@@ -12,6 +12,7 @@
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/runner.h"
 #include "support/temp_dir.h"
+#include "plant/common/units.h"
 
 namespace phevsim::services {
 namespace {
@@ -69,7 +70,7 @@ TEST(Convert, ExtremeButSaneCommandsAreAccepted) {
   dds::ControlCommand cs;
   to_dds(series_command(sim.params, sim.params.engine.max_power_W), 0, cs);
   EXPECT_EQ(check_command(cs, sim.params.engine), "");
-  const double top_speed_mps = 170.0 / 3.6;  // Outlander PHEV: 170 km/h
+  const double top_speed_mps = 170.0 / units::kKmhPerMps;  // Outlander PHEV: 170 km/h
   to_dds(parallel_command(sim.params, top_speed_mps / sim.params.wheel_radius_m, sim.params.engine.max_power_W), 0, cs);
   EXPECT_EQ(check_command(cs, sim.params.engine), "");
 }

@@ -10,6 +10,7 @@
 #include "orchestrator/core/runner.h"
 #include "orchestrator/core/summary.h"
 #include "support/temp_dir.h"
+#include "plant/common/units.h"
 
 namespace phevsim::testing {
 
@@ -35,7 +36,7 @@ inline Outcome run(const std::string& scenario_file, const std::function<void(co
     s.sampled = sample_cycle(s.cycle, s.spec.step_ns());
   }
   Simulation sim = make_simulation(s);
-  SummaryBuilder summary(s.spec.name(), s.sampled.name, s.spec.controller().name(), s.spec.step_ns() * 1e-9);
+  SummaryBuilder summary(s.spec.name(), s.sampled.name, s.spec.controller().name(), s.spec.step_ns() * units::kSecondsPerNanosecond);
   SocRange soc;
   run_steps(sim, s.sampled, {&summary, &soc});
   return Outcome{summary.finish(sim.params, sim.state), soc.lo, soc.hi};

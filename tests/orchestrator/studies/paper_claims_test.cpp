@@ -13,6 +13,7 @@
 #include "orchestrator/core/runner.h"
 #include "orchestrator/core/summary.h"
 #include "support/temp_dir.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {
@@ -56,7 +57,7 @@ results::RunSummary run(const Case& r) {
   validate_config("paper_claims", "", &spec);
   LoadedScenario s = load_scenario_spec(spec, "paper_claims");
   Simulation sim = make_simulation(s);
-  SummaryBuilder summary(s.spec.name(), s.sampled.name, r.controller, s.spec.step_ns() * 1e-9);
+  SummaryBuilder summary(s.spec.name(), s.sampled.name, r.controller, s.spec.step_ns() * units::kSecondsPerNanosecond);
   run_steps(sim, s.sampled, {&summary});
   return summary.finish(sim.params, sim.state);
 }

@@ -15,12 +15,12 @@
 #include "orchestrator/core/runner.h"
 #include "plant/common/error.h"
 #include "support/temp_dir.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {
 
 constexpr uint64_t kStepNs = 100000000;
-constexpr double kPi = 3.14159265358979323846;
 
 PredictorDatasetOptions small(uint64_t seed) {
   PredictorDatasetOptions o;
@@ -55,8 +55,8 @@ TEST(AltitudeProfile, ElevationFromGradeIsTheProfile) {
   const CycleStats s = cycle_stats(hilly);
   const double d = s.distance_m;
   const auto alt = [&](double x) {
-    return p.base_grade_frac * x + p.amplitude_m[0] * std::sin(2 * kPi * x / p.wavelength_m[0] + p.phase_rad[0]) +
-           p.amplitude_m[1] * std::sin(2 * kPi * x / p.wavelength_m[1] + p.phase_rad[1]);
+    return p.base_grade_frac * x + p.amplitude_m[0] * std::sin(2 * units::kPi * x / p.wavelength_m[0] + p.phase_rad[0]) +
+           p.amplitude_m[1] * std::sin(2 * units::kPi * x / p.wavelength_m[1] + p.phase_rad[1]);
   };
   EXPECT_NEAR(s.elevation_gain_m - s.elevation_loss_m, alt(d) - alt(0), 1e-6);
   EXPECT_GT(s.elevation_loss_m, 0);  // it goes down too

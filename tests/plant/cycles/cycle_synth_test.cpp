@@ -17,14 +17,13 @@
 
 #include "plant/cycles/drive_cycle.h"
 #include "plant/common/error.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {
 
 using ::testing::HasSubstr;
 
-constexpr double kKmhPerMps = 3.6;
-constexpr double kMetresPerKm = 1000.0;
 constexpr double kStandingKmh = 0.1;
 
 std::vector<DriveCycle> sources() {
@@ -69,8 +68,8 @@ void expect_meets(const SynthResult& r, const SynthTargets& t) {
   // Starts and ends at rest, 1 Hz.
   const auto& v = r.cycle.speed_mps;
   ASSERT_GE(v.size(), 3u);
-  EXPECT_LT(v.front() * kKmhPerMps, kStandingKmh);
-  EXPECT_LT(v.back() * kKmhPerMps, kStandingKmh);
+  EXPECT_LT(v.front() * units::kKmhPerMps, kStandingKmh);
+  EXPECT_LT(v.back() * units::kKmhPerMps, kStandingKmh);
   for (size_t i = 0; i < r.cycle.time_s.size(); ++i) ASSERT_EQ(r.cycle.time_s[i], static_cast<double>(i));
   // No speed step beyond the sources' steepest.
   const AccelerationRange bound = sources_range();
@@ -92,7 +91,7 @@ SynthTargets targets(double total_s, double stop_s, int stops, double distance_k
   t.total_time_s = total_s;
   t.stop_time_s = stop_s;
   t.stops = stops;
-  t.distance_m = distance_km * kMetresPerKm;
+  t.distance_m = distance_km * units::kMetresPerKm;
   t.max_speed_kmh = max_kmh;
   return t;
 }
@@ -140,7 +139,7 @@ TEST(MicroTrips, SplitsAHandMadeCycleAtItsStops) {
   const std::vector<double> kmh = {0, 0, 5, 10, 5, 0, 0, 0, 3, 0, 0};
   for (size_t i = 0; i < kmh.size(); ++i) {
     c.time_s.push_back(static_cast<double>(i));
-    c.speed_mps.push_back(kmh[i] / kKmhPerMps);
+    c.speed_mps.push_back(kmh[i] / units::kKmhPerMps);
   }
   c.grade_frac.assign(kmh.size(), 0.0);
   const auto trips = extract_micro_trips(c);
@@ -149,7 +148,7 @@ TEST(MicroTrips, SplitsAHandMadeCycleAtItsStops) {
   EXPECT_EQ(trips[0].stop_samples, 2);
   EXPECT_EQ(trips[0].driving_speed_mps.size(), 3u);
   EXPECT_EQ(trips[0].following_stop_samples, 3);
-  EXPECT_NEAR(trips[0].distance_m, 20.0 / kKmhPerMps, 1e-12);
+  EXPECT_NEAR(trips[0].distance_m, 20.0 / units::kKmhPerMps, 1e-12);
   EXPECT_NEAR(trips[0].max_speed_kmh, 10.0, 1e-12);
   EXPECT_EQ(trips[0].micro_trip_class, MicroTripClass::kCongested);
   EXPECT_EQ(trips[1].stop_samples, 3);
@@ -171,7 +170,7 @@ TEST(MicroTrips, CountEqualsTheStopsOfEveryLibraryCycle) {
     for (const auto& t : trips) {
       samples += t.stop_samples + static_cast<int>(t.driving_speed_mps.size());
       distance_m += t.distance_m;
-      for (double v : t.driving_speed_mps) ASSERT_GE(v * kKmhPerMps, kStandingKmh);
+      for (double v : t.driving_speed_mps) ASSERT_GE(v * units::kKmhPerMps, kStandingKmh);
       EXPECT_EQ(t.micro_trip_class, classify_micro_trip(t.mean_driving_speed_kmh));
     }
     EXPECT_EQ(samples, static_cast<int>(c.time_s.size()));

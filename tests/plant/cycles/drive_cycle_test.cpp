@@ -25,7 +25,6 @@ namespace {
 
 using ::testing::HasSubstr;
 
-constexpr double kMetresPerKm = 1000.0;
 // PROVENANCE.md tables give km with 3 decimals.
 constexpr double kDistanceTolerance_m = 1.0;
 // Max speeds are published with 0.1 km/h resolution (UDDS: 56.7 mph = 91.25 km/h -> 91.2).
@@ -109,7 +108,7 @@ TEST(CycleLibrary, StatisticsMatchPublishedValues) {
     EXPECT_EQ(cycle.name, ref.name);
     const CycleStats stats = cycle_stats(cycle);
     EXPECT_NEAR(stats.total_time_s, ref.duration_s, kTimeTolerance_s);
-    EXPECT_NEAR(stats.distance_m, ref.distance_km * kMetresPerKm, kDistanceTolerance_m);
+    EXPECT_NEAR(stats.distance_m, ref.distance_km * units::kMetresPerKm, kDistanceTolerance_m);
     EXPECT_NEAR(stats.max_speed_kmh, ref.max_speed_kmh, kMaxSpeedTolerance_kmh);
     EXPECT_EQ(stats.stops, ref.stops);
     EXPECT_NEAR(stats.stop_time_s, ref.stop_time_s, kTimeTolerance_s);
@@ -351,7 +350,7 @@ TEST(RepeatCycle, DoublesDistanceDurationAndStops) {
 
 // Trapezoidal integral of a sampled speed, in m.
 double integrate(const SampledCycle& sampled) {
-  const double dt_s = static_cast<double>(sampled.step_ns) * 1e-9;
+  const double dt_s = static_cast<double>(sampled.step_ns) * units::kSecondsPerNanosecond;
   double distance_m = 0.0;
   for (size_t k = 1; k < sampled.speed_mps.size(); ++k) {
     distance_m += 0.5 * (sampled.speed_mps[k - 1] + sampled.speed_mps[k]) * dt_s;
