@@ -13,14 +13,12 @@
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
 #include "vehicle.pb.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {
 
-constexpr double kSecondsPerHour_s_per_h = 3600.0;
-constexpr double kZeroCelsius_K = 273.15;
 constexpr double kGasConstant_J_per_molK = 8.314;  // value used by Wang et al. 2011, eq. 5
-constexpr double kPercent = 100.0;                  // fraction -> percent
 // Branch time constants span tau1 / kTauSpread .. tau1 * kTauSpread (geometric).
 constexpr double kTauSpread = 3.0;
 // Below this dt/tau the series of -expm1(-x)/x is used (relative error < 1e-16).
@@ -164,55 +162,36 @@ struct CellGrid {
 
 CellGrid read_cell_grid(const std::string& path, double cell_capacity_Ah, double charge_transfer_fraction,
                         double resistance_scale) {
-  const CsvTable t =
-      read_csv(path, {"soc", "temperature_K", "ocv_V", "r0_ohm", "r1_ohm", "tau1_s", "capacity_Ah"});
-  const int c_soc = t.column("soc"), c_t = t.column("temperature_K"), c_ocv = t.column("ocv_V");
+  const CsvGrid grid = read_grid(path, "soc", "temperature_K", {"ocv_V", "r0_ohm", "r1_ohm", "tau1_s", "capacity_Ah"});
+  const CsvTable& t = grid.table;
+  const int c_t = t.column("temperature_K"), c_ocv = t.column("ocv_V");
   const int c_r0 = t.column("r0_ohm"), c_r1 = t.column("r1_ohm"), c_tau = t.column("tau1_s");
   const int c_cap = t.column("capacity_Ah");
 
   CellGrid g;
-  for (const auto& r : t.rows) {
-    g.soc.push_back(r[c_soc]);
-    g.temperature_K.push_back(r[c_t]);
-  }
-  for (auto* axis : {&g.soc, &g.temperature_K}) {
-    std::sort(axis->begin(), axis->end());
-    axis->erase(std::unique(axis->begin(), axis->end()), axis->end());
-  }
-  const size_t nx = g.soc.size(), ny = g.temperature_K.size();
-  if (nx < 2 || ny < 2) {
-    throw Error(ErrorCode::kInput, path + ": the cell table needs at least 2 soc values and 2 temperatures (found " +
-                                       std::to_string(nx) + " x " + std::to_string(ny) + ")");
-  }
+  g.soc = grid.row_axis;
+  g.temperature_K = grid.column_axis;
   if (g.soc.front() < 0.0 || g.soc.back() > 1.0) {
     throw Error(ErrorCode::kInput, path + ": column 'soc' is a fraction, allowed 0..1 (found " +
                                        std::to_string(g.soc.front()) + ".." + std::to_string(g.soc.back()) + ")");
   }
-  const size_t n = nx * ny;
-  std::vector<int> line_of(n, 0);
-  g.ocv_V.assign(n, 0.0);
-  g.r_ohm_ohm.assign(n, 0.0);
-  g.r_diff_ohm.assign(n, 0.0);
-  g.tau_s.assign(n, 0.0);
   for (size_t k = 0; k < t.rows.size(); ++k) {
     const auto& r = t.rows[k];
     const std::string where = path + ":" + std::to_string(t.line_numbers[k]) + ": ";
-    const size_t i = std::lower_bound(g.soc.begin(), g.soc.end(), r[c_soc]) - g.soc.begin();
-    const size_t j =
-        std::lower_bound(g.temperature_K.begin(), g.temperature_K.end(), r[c_t]) - g.temperature_K.begin();
-    const size_t idx = i * ny + j;
-    if (line_of[idx] != 0) {
-      throw Error(ErrorCode::kInput, where + "duplicate point soc=" + std::to_string(r[c_soc]) +
-                                         ", temperature_K=" + std::to_string(r[c_t]) + " (first on line " +
-                                         std::to_string(line_of[idx]) + ")");
-    }
-    line_of[idx] = t.line_numbers[k];
     if (!(r[c_t] > 0.0)) throw Error(ErrorCode::kInput, where + "temperature_K must be > 0 (absolute)");
     if (!(r[c_ocv] > 0.0)) throw Error(ErrorCode::kInput, where + "ocv_V must be > 0");
     if (!(r[c_r0] > 0.0)) throw Error(ErrorCode::kInput, where + "r0_ohm must be > 0");
     if (!(r[c_r1] >= 0.0)) throw Error(ErrorCode::kInput, where + "r1_ohm must be >= 0");
     if (!(r[c_tau] > 0.0)) throw Error(ErrorCode::kInput, where + "tau1_s must be > 0");
     if (!(r[c_cap] > 0.0)) throw Error(ErrorCode::kInput, where + "capacity_Ah must be > 0");
+  }
+  const size_t n = grid.row_of.size();
+  g.ocv_V.assign(n, 0.0);
+  g.r_ohm_ohm.assign(n, 0.0);
+  g.r_diff_ohm.assign(n, 0.0);
+  g.tau_s.assign(n, 0.0);
+  for (size_t idx = 0; idx < n; ++idx) {
+    const auto& r = t.rows[grid.row_of[idx]];
     // R scales as 1/capacity for a cell of the same chemistry and design, times the
     // spec's design factor (a power cell against the table's energy cell).
     const double scale = r[c_cap] / cell_capacity_Ah * resistance_scale;
@@ -220,16 +199,6 @@ CellGrid read_cell_grid(const std::string& path, double cell_capacity_Ah, double
     g.r_ohm_ohm[idx] = r[c_r0] * scale / (1.0 + charge_transfer_fraction);
     g.r_diff_ohm[idx] = r[c_r1] * scale;
     g.tau_s[idx] = r[c_tau];
-  }
-  for (size_t i = 0; i < nx; ++i) {
-    for (size_t j = 0; j < ny; ++j) {
-      if (line_of[i * ny + j] == 0) {
-        throw Error(ErrorCode::kInput, path +
-                                           ": grid is not complete (needs every soc x temperature_K): no row for soc=" +
-                                           std::to_string(g.soc[i]) + ", temperature_K=" +
-                                           std::to_string(g.temperature_K[j]));
-      }
-    }
   }
   return g;
 }
@@ -300,8 +269,8 @@ BatteryParams make_battery_params(const config::BatterySpec& spec, const std::st
   p.max_charge_current_A = spec.max_charge_current_a();
   p.min_cell_voltage_V = spec.min_cell_voltage_v();
   p.max_cell_voltage_V = spec.max_cell_voltage_v();
-  p.min_soc_frac = spec.min_soc_pct() / kPercent;
-  p.max_soc_frac = spec.max_soc_pct() / kPercent;
+  p.min_soc_frac = spec.min_soc_pct() / units::kPercentPerFraction;
+  p.max_soc_frac = spec.max_soc_pct() / units::kPercentPerFraction;
   p.heat_capacity_J_per_K = spec.pack_mass_kg() * spec.specific_heat_j_per_kgk();
   p.cooling_conductance_W_per_K = spec.cooling_conductance_w_per_k();
   p.eol_resistance_factor = spec.eol_resistance_factor();
@@ -313,27 +282,27 @@ BatteryParams make_battery_params(const config::BatterySpec& spec, const std::st
 }
 
 BatteryState make_battery_state(const BatteryParams& p, double soc_pct, double temperature_C, double soh_pct) {
-  if (!(soc_pct >= 0.0 && soc_pct <= kPercent)) {
+  if (!(soc_pct >= 0.0 && soc_pct <= units::kPercentPerFraction)) {
     throw Error(ErrorCode::kConfig, "initial SOC " + std::to_string(soc_pct) + " %: allowed 0..100");
   }
-  if (!(soh_pct > 0.0 && soh_pct <= kPercent)) {
+  if (!(soh_pct > 0.0 && soh_pct <= units::kPercentPerFraction)) {
     throw Error(ErrorCode::kConfig, "initial SOH " + std::to_string(soh_pct) + " %: allowed (0, 100]");
   }
-  if (!(temperature_C > -kZeroCelsius_K)) {
+  if (!(temperature_C > -units::kKelvinOffset)) {
     throw Error(ErrorCode::kConfig, "initial battery temperature " + std::to_string(temperature_C) +
                                         " degC is below absolute zero");
   }
   BatteryState s;
-  s.soc_frac = soc_pct / kPercent;
-  s.temperature_K = temperature_C + kZeroCelsius_K;
-  const double soh_frac = soh_pct / kPercent;
+  s.soc_frac = soc_pct / units::kPercentPerFraction;
+  s.temperature_K = temperature_C + units::kKelvinOffset;
+  const double soh_frac = soh_pct / units::kPercentPerFraction;
   s.soh_capacity_frac = soh_frac;                                          // eq. 28
   s.resistance_factor = 1.0 + (p.eol_resistance_factor - 1.0) * (1.0 - soh_frac);  // eq. 29 inverted
   return s;
 }
 
 double battery_capacity_As(const BatteryParams& p, const BatteryState& s) {
-  return p.parallel_cells * p.cell_capacity_Ah * kSecondsPerHour_s_per_h * s.soh_capacity_frac;
+  return p.parallel_cells * p.cell_capacity_Ah * units::kSecondsPerHour * s.soh_capacity_frac;
 }
 
 double battery_capacity_Ah(const BatteryParams& p, const BatteryState& s) {
@@ -434,14 +403,14 @@ BatteryStepResult battery_step(const BatteryParams& p, BatteryState& s, double p
   // Ageing, Wang 2011: Q_loss% = k Ah^z, k = B exp(-Ea / (R T)). Written in the loss already
   // present (so an initial SOH < 100 % continues on the same curve) and integrated exactly
   // over the step at the step's start temperature.
-  const double cell_ah = std::fabs(cell_current_A) * dt_s / kSecondsPerHour_s_per_h;
+  const double cell_ah = std::fabs(cell_current_A) * dt_s / units::kSecondsPerHour;
   s.cell_throughput_Ah += cell_ah;
   if (p.ageing_prefactor > 0.0 && cell_ah > 0.0) {
     const double z = p.ageing_exponent;
     const double log_k = std::log(p.ageing_prefactor) -
                          p.ageing_activation_J_per_mol / (kGasConstant_J_per_molK * temperature_before_K);
     const double d_ah = kAgeingThroughputPerAbsoluteAh * cell_ah * kWangReferenceCellCapacity_Ah / p.cell_capacity_Ah;
-    const double loss_pct = std::max(0.0, kPercent * (1.0 - s.soh_capacity_frac));
+    const double loss_pct = std::max(0.0, units::kPercentPerFraction * (1.0 - s.soh_capacity_frac));
     double d_loss_pct;
     if (loss_pct > 0.0) {
       // Throughput that the law needs to reach today's loss, then the exact increment
@@ -453,18 +422,18 @@ BatteryStepResult battery_step(const BatteryParams& p, BatteryState& s, double p
     } else {
       d_loss_pct = std::exp(log_k + z * std::log(d_ah));  // k d_ah^z from a new cell
     }
-    const double d_loss_frac = d_loss_pct / kPercent;
+    const double d_loss_frac = d_loss_pct / units::kPercentPerFraction;
     s.soh_capacity_frac -= d_loss_frac;
     s.resistance_factor += p.resistance_growth_per_capacity_loss * d_loss_frac;
   }
   return out;
 }
 
-double soh_capacity_pct(const BatteryState& s) { return kPercent * s.soh_capacity_frac; }
+double soh_capacity_pct(const BatteryState& s) { return units::kPercentPerFraction * s.soh_capacity_frac; }
 
 double soh_resistance_pct(const BatteryParams& p, const BatteryState& s) {
   // Eq. 29 with R_cur = rf R_new, R_EOL = eol R_new: R_new cancels.
-  return kPercent * (p.eol_resistance_factor - s.resistance_factor) / (p.eol_resistance_factor - 1.0);
+  return units::kPercentPerFraction * (p.eol_resistance_factor - s.resistance_factor) / (p.eol_resistance_factor - 1.0);
 }
 
 }  // namespace phevsim

@@ -20,7 +20,9 @@
 #include "plant/common/error.h"
 #include "scenario.pb.h"
 #include "services/convert.h"
+#include "services/scenario_host.h"
 #include "services/service_common.h"
+#include "plant/common/units.h"
 
 namespace phevsim::services {
 namespace {
@@ -40,7 +42,7 @@ struct HostedLog {
         signals_on(trace_on && scenario.spec.output().controller_signals()),
         output_dir(std::move(out_dir)),
         summary(scenario.spec.name(), scenario.sampled.name, scenario.spec.controller().name(),
-                static_cast<double>(scenario.sampled.step_ns) * 1e-9),
+                static_cast<double>(scenario.sampled.step_ns) * units::kSecondsPerNanosecond),
         trace(scenario.sampled.step_ns, scenario.spec.output().trace_every_n_steps(),
               trace_on ? scenario.sampled.steps : 0, signals_on),
         final_state(initial_state),
@@ -79,12 +81,13 @@ class LoggerService {
         progress_(node_.writer<dds::LoggerProgressPubSubType>(topic::kLoggerProgress, TopicKind::kStep)),
         summary_(node_.writer<dds::ScenarioSummaryPubSubType>(topic::kScenarioSummary, TopicKind::kState)),
         status_writer_(node_.writer<dds::ServiceStatusPubSubType>(topic::kServiceStatus, TopicKind::kState)),
-        status_(status_writer_, dds::ROLE_LOGGER, "logger") {}
+        status_(status_writer_, dds::ROLE_LOGGER, "logger"),
+        host_(control_, status_, "logger", load, [this](const std::string& id) { forget_instance(summary_, id); }) {}
 
   void serve() {
     while (!stop_requested()) {
       node_.inbox().wait_for(std::chrono::milliseconds(kPollPeriod_ms));
-      handle_controls();
+      host_.handle_controls();
       handle_signals();
       handle_steps();
       handle_assignments();
@@ -97,25 +100,9 @@ class LoggerService {
   }
 
  private:
-  void handle_controls() {
-    controls_.clear();
-    control_.drain(controls_);
-    for (const auto& c : controls_) {
-      const std::string id = id_of(c);
-      if (c.action() == dds::CONTROL_START) {
-        if (hosted_.count(id)) continue;
-        try {
-          hosted_[id] = std::make_unique<HostedLog>(load_scenario(c.scenario_path().to_string()), c.write_files(),
-                                                    c.output_dir().to_string());
-        } catch (const std::exception& e) {
-          status_.report(id, 0, dds::STATE_FAILED, std::string("logger cannot load the scenario: ") + e.what());
-        }
-      } else if (hosted_.erase(id) > 0) {
-        status_.report(id, c.k(), dds::STATE_STOPPED, "");
-        status_.forget(id);
-        forget_instance(summary_, id);
-      }
-    }
+  static std::unique_ptr<HostedLog> load(const dds::ScenarioControl& c) {
+    return std::make_unique<HostedLog>(load_scenario(c.scenario_path().to_string()), c.write_files(),
+                                       c.output_dir().to_string());
   }
 
   void handle_steps() {
@@ -123,12 +110,9 @@ class LoggerService {
     done_.drain(steps_);
     for (const auto& s : steps_) {
       const std::string id = id_of(s);
-      auto it = hosted_.find(id);
-      if (it == hosted_.end()) {
-        spdlog::warn("rejected a step of scenario '{}', which this logger does not host", id);
-        continue;
-      }
-      HostedLog& h = *it->second;
+      HostedLog* found = host_.find(id, "step");
+      if (found == nullptr) continue;
+      HostedLog& h = *found;
       const uint64_t expected = h.next_k + h.waiting_steps.size();
       std::string wrong = check_step_done(s);
       if (wrong.empty() && (h.finished || s.k() != expected)) {
@@ -153,9 +137,9 @@ class LoggerService {
     signals_.drain(signals_in_);
     for (const auto& s : signals_in_) {
       const std::string id = id_of(s);
-      auto it = hosted_.find(id);
-      if (it == hosted_.end() || !it->second->signals_on) continue;  // not this logger's, or not in its trace
-      HostedLog& h = *it->second;
+      if (!host_.hosts(id)) continue;  // another logger's scenario
+      HostedLog& h = *host_.find(id, "ControllerSignals");
+      if (!h.signals_on) continue;  // not in this scenario's trace
       const uint64_t expected = h.next_k + h.waiting_signals.size();
       std::string wrong = check_signals(s);
       if (wrong.empty() && (h.finished || s.k() != expected)) {
@@ -210,7 +194,7 @@ class LoggerService {
         farm_logs_[id] = std::make_unique<HostedLog>(load_scenario_spec(scenario_of(a), "scenario " + id),
                                                      a.write_files(), a.output_dir().to_string(), a.attempt());
       } catch (const std::exception& e) {
-        publish_summary(id, 0, nullptr, std::string("logger cannot load the scenario: ") + e.what());
+        publish_summary(id, 0, nullptr, load_failure("logger", e));
         continue;
       }
       // Batches that arrived before their assignment (another writer, another topic).
@@ -289,11 +273,7 @@ class LoggerService {
   // Ready once a StepDone writer (the plant) is matched.
   void announce_ready() {
     if (done_.matched_with(node_.peer("plant")) < 1) return;
-    for (auto& [id, h] : hosted_) {
-      if (h->ready) continue;
-      h->ready = true;
-      status_.report(id, 0, dds::STATE_READY, "");
-    }
+    host_.announce_ready();
   }
 
   void finish(const std::string& id, HostedLog& h) {
@@ -329,7 +309,7 @@ class LoggerService {
     published_.push_back(id);
     if (published_.size() > kSummariesKept) {
       // Still hosted (a `phevsim run` scenario awaiting STOP): its instance stays.
-      if (hosted_.count(published_.front()) == 0) forget_instance(summary_, published_.front());
+      if (!host_.hosts(published_.front())) forget_instance(summary_, published_.front());
       published_.pop_front();
     }
   }
@@ -344,8 +324,7 @@ class LoggerService {
   Writer<dds::ScenarioSummary>& summary_;
   Writer<dds::ServiceStatus>& status_writer_;
   StatusReporter status_;
-  std::map<std::string, std::unique_ptr<HostedLog>> hosted_;
-  std::vector<dds::ScenarioControl> controls_;
+  ScenarioHost<HostedLog> host_;
   std::vector<dds::StepDone> steps_;
   std::vector<dds::ControllerSignals> signals_in_;
   std::map<std::string, std::unique_ptr<HostedLog>> farm_logs_;
@@ -357,9 +336,6 @@ class LoggerService {
   uint64_t progress_seq_ = 0;
   std::chrono::steady_clock::time_point last_progress_ = std::chrono::steady_clock::now();
 
-  static int64_t ms_since(std::chrono::steady_clock::time_point t) {
-    return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::steady_clock::now() - t).count();
-  }
   dds::ScenarioSummary summary_out_;
 };
 
