@@ -65,7 +65,26 @@ Command parallel_command(const VehicleParams& v, double wheel_speed_radps, doubl
   return Command{Mode::kParallel, speed, std::min(torque, engine_max_torque_Nm(v.engine, speed))};
 }
 
-std::vector<std::string> energy_manager_names() { return {"cdcs", "ev", "ecms", "fuzzy_ml", "dp"}; }
+const std::vector<EnergyManagerInfo>& energy_managers() {
+  static const std::vector<EnergyManagerInfo> registry = {
+      {"cdcs", "charge-depleting, then charge-sustaining: electric down to the sustain SOC, then the engine "
+               "holds it (the baseline)"},
+      {"ev", "electric only: the engine never runs"},
+      {"ecms", "adaptive equivalent-consumption minimisation: each step the mode and engine point of least fuel "
+               "plus weighted electricity"},
+      {"fuzzy_ml", "the paper's manager: a neural forecaster of the EV-mode end SOC feeding a fuzzy mode "
+                   "selector"},
+      {"dp", "dynamic-programming optimum over the known cycle, solved before the run and replayed (a "
+             "reference, not causal)"},
+  };
+  return registry;
+}
+
+std::vector<std::string> energy_manager_names() {
+  std::vector<std::string> names;
+  for (const EnergyManagerInfo& m : energy_managers()) names.emplace_back(m.name);
+  return names;
+}
 
 std::unique_ptr<EnergyManager> make_energy_manager(const config::ControllerSpec& spec, const VehicleParams& vehicle) {
   if (spec.name() == "cdcs") {

@@ -42,7 +42,16 @@ class EnergyManager {
   virtual Command update(const Measurement& m) = 0;
 };
 
-// The controllers a scenario can name, and the factory. Unknown names throw
+// The registry of the controllers a scenario can name (controller.name), each with a
+// one-line description (`phevsim controllers` prints them). Its parameter block in
+// ControllerSpec, when it has one, carries the same name.
+struct EnergyManagerInfo {
+  const char* name;
+  const char* description;
+};
+const std::vector<EnergyManagerInfo>& energy_managers();
+
+// The names of energy_managers(), and the factory. Unknown names throw
 // Error(kConfig) listing the valid ones.
 std::vector<std::string> energy_manager_names();
 std::unique_ptr<EnergyManager> make_energy_manager(const config::ControllerSpec& spec, const VehicleParams& vehicle);

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "phevsim_ddsPubSubTypes.h"
+#include "orchestrator/core/command_line.h"
 #include "plant/common/error.h"
 #include "plant/common/units.h"
 #include "plant/vehicle.h"
@@ -32,7 +33,6 @@ using Clock = std::chrono::steady_clock;
 constexpr int kRefreshPeriod_ms = 250;          // display refresh: a few times per second
 constexpr double kOnceDefaultTimeout_s = 30.0;  // --once without --duration: give up after this
 constexpr uint64_t kNsPerS = 1000000000ULL;
-constexpr int kExitNothingSeen = 4;
 
 struct MonitorOptions {
   int domain_id = 0;
@@ -42,7 +42,7 @@ struct MonitorOptions {
   double duration_s = 0;  // 0 = until SIGINT / SIGTERM
 };
 
-const char* monitor_usage() {
+std::string monitor_usage() {
   return "usage: phevsim monitor [options]\n"
          "\n"
          "Shows the live state of the scenarios running on a DDS domain and partition:\n"
@@ -57,46 +57,27 @@ const char* monitor_usage() {
          "  --partition P    DDS partition of the services (also --group; `phevsim run`\n"
          "                   uses run-<its pid> unless given --group; default: none)\n"
          "  --once           print one snapshot as plain lines as soon as a step was seen,\n"
-         "                   then exit (status 4 if none within --duration, default 30 s)\n"
+         "                   then exit (status 7 if none within --duration, default 30 s)\n"
          "  --duration S     stop after S seconds (wall clock)\n"
          "  -h, --help       this text\n"
          "\n"
          "On a terminal the table is redrawn in place; otherwise (or with --once /\n"
          "--duration) it prints plain lines `monitor: scenario=ID step=K ...` (step K is\n"
          "the state after K steps, the `step` column of trace.csv) and one\n"
-         "`monitor: scenario=ID done ...` line per finished scenario.\n";
+         "`monitor: scenario=ID done ...` line per finished scenario.\n"
+         "\n" +
+         exit_status_lines({ExitStatus::kOk, ExitStatus::kConfig, ExitStatus::kNothingSeen});
 }
 
 bool parse_monitor_args(const std::vector<std::string>& args, MonitorOptions* out) {
   std::string domain;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&]() -> const std::string& {
-      if (i + 1 >= args.size()) throw Error(ErrorCode::kConfig, "monitor: " + a + " needs a value");
-      return args[++i];
-    };
-    if (a == "-h" || a == "--help") {
-      std::cout << monitor_usage();
-      return false;
-    } else if (a == "--domain") {
-      domain = value();
-    } else if (a == "--partition" || a == "--group") {
-      out->group = value();
-    } else if (a == "--scenario") {
-      out->scenario = value();
-    } else if (a == "--once") {
-      out->once = true;
-    } else if (a == "--duration") {
-      const std::string& text = value();
-      char* end = nullptr;
-      out->duration_s = std::strtod(text.c_str(), &end);
-      if (end == text.c_str() || *end != '\0' || !(out->duration_s > 0)) {
-        throw Error(ErrorCode::kConfig, "monitor: --duration '" + text + "': a number of seconds > 0");
-      }
-    } else {
-      throw Error(ErrorCode::kConfig, "monitor: unknown option '" + a + "'\n" + monitor_usage());
-    }
-  }
+  CLI::App app;
+  app.add_option("--domain", domain);
+  app.add_option("--partition,--group", out->group);
+  app.add_option("--scenario", out->scenario);
+  app.add_flag("--once", out->once);
+  app.add_option("--duration", out->duration_s)->check(positive_number_of("seconds"));
+  if (!parse_command_line(app, args, "monitor", monitor_usage())) return false;
   out->domain_id = resolve_domain_id(domain);
   return true;
 }
@@ -151,7 +132,7 @@ class Monitor {
       if (options_.once) {
         if (any_step()) {
           print_plain(true);
-          return 0;
+          return exit_code(ExitStatus::kOk);
         }
       } else {
         plain_ ? print_plain(false) : print_table();
@@ -161,7 +142,7 @@ class Monitor {
     if (options_.once) {
       std::cerr << "phevsim: monitor: no running scenario seen on domain " << options_.domain_id
                 << (options_.group.empty() ? "" : ", partition " + options_.group) << "\n";
-      return kExitNothingSeen;
+      return exit_code(ExitStatus::kNothingSeen);
     }
     collect(Clock::now());
     if (plain_) print_plain(false);

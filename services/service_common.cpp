@@ -7,6 +7,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "orchestrator/core/command_line.h"
 #include "plant/common/error.h"
 
 namespace phevsim::services {
@@ -15,35 +16,38 @@ volatile std::sig_atomic_t g_stop = 0;
 void on_stop_signal(int) { g_stop = 1; }
 }  // namespace
 
-const char* service_usage() {
-  return "options:\n"
-         "  --domain N      DDS domain id (default: $PHEVSIM_DDS_DOMAIN, else 0)\n"
-         "  --group NAME    DDS partition shared with the orchestrator (default: none)\n"
-         "  --verbose       log every scenario started and stopped\n"
-         "Serves any number of scenarios (keyed by scenario id) until SIGINT or SIGTERM.\n"
-         "Traffic stays on this host (shared memory and UDP on 127.0.0.1) unless\n"
-         "$PHEVSIM_DDS_XML names a Fast DDS profiles file (see deploy/).\n";
+std::string service_usage() {
+  return std::string("options:\n"
+                     "  --domain N      DDS domain id (default: $PHEVSIM_DDS_DOMAIN, else 0)\n"
+                     "  --group NAME    DDS partition shared with the orchestrator (default: none)\n"
+                     "  --verbose       log every scenario started and stopped\n"
+                     "Serves any number of scenarios (keyed by scenario id) until SIGINT or SIGTERM.\n"
+                     "Traffic stays on this host (shared memory and UDP on 127.0.0.1) unless\n"
+                     "$PHEVSIM_DDS_XML names a Fast DDS profiles file (see deploy/).\n"
+                     "\n") +
+         exit_status_lines({ExitStatus::kOk, ExitStatus::kConfig, ExitStatus::kRunFailed});
+}
+
+void add_service_options(CLI::App& app, ServiceOptions* out, std::string* domain) {
+  app.add_option("--domain", *domain);
+  app.add_option("--group", out->group);
+  app.add_flag("--verbose", out->verbose);
+}
+
+void apply_service_options(const std::string& domain, const char* role, ServiceOptions* out) {
+  out->domain_id = resolve_domain_id(domain);
+  spdlog::set_level(out->verbose ? spdlog::level::info : spdlog::level::warn);
+  spdlog::set_pattern(std::string("[%H:%M:%S.%e] [") + role + " " + std::to_string(::getpid()) + "] [%l] %v");
 }
 
 bool parse_service_args(const std::vector<std::string>& args, const char* role, ServiceOptions* out) {
   std::string domain;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "-h" || a == "--help") {
-      std::cout << "usage: phevsim " << role << " [options]\n\n" << service_usage();
-      return false;
-    } else if (a == "--domain" || a == "--group") {
-      if (i + 1 >= args.size()) throw Error(ErrorCode::kConfig, std::string(role) + ": " + a + " needs a value");
-      (a == "--domain" ? domain : out->group) = args[++i];
-    } else if (a == "--verbose") {
-      out->verbose = true;
-    } else {
-      throw Error(ErrorCode::kConfig, std::string(role) + ": unknown option '" + a + "'\n" + service_usage());
-    }
+  CLI::App app;
+  add_service_options(app, out, &domain);
+  if (!parse_command_line(app, args, role, "usage: phevsim " + std::string(role) + " [options]\n\n" + service_usage())) {
+    return false;
   }
-  out->domain_id = resolve_domain_id(domain);
-  spdlog::set_level(out->verbose ? spdlog::level::info : spdlog::level::warn);
-  spdlog::set_pattern(std::string("[%H:%M:%S.%e] [") + role + " " + std::to_string(::getpid()) + "] [%l] %v");
+  apply_service_options(domain, role, out);
   return true;
 }
 

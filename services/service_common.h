@@ -10,6 +10,10 @@
 #include "phevsim_dds.h"
 #include "services/node.h"
 
+namespace CLI {
+class App;
+}  // namespace CLI
+
 namespace phevsim::services {
 
 struct ServiceOptions {
@@ -21,7 +25,12 @@ struct ServiceOptions {
 // Parses `[--domain N] [--group NAME] [--verbose]` for `phevsim ROLE`; throws
 // Error(kConfig) on anything else. Returns false when --help was printed.
 bool parse_service_args(const std::vector<std::string>& args, const char* role, ServiceOptions* out);
-const char* service_usage();
+std::string service_usage();
+// The options every service takes, for a command that adds its own (`phevsim worker`):
+// declares them on `app` (the domain as text into `domain`), then, once parsed,
+// apply_service_options resolves the domain and sets the log level and pattern of `role`.
+void add_service_options(CLI::App& app, ServiceOptions* out, std::string* domain);
+void apply_service_options(const std::string& domain, const char* role, ServiceOptions* out);
 
 // SIGINT / SIGTERM set a flag the service loop polls (Fast DDS installs no handler;
 // a clean exit removes the participant's shared-memory segments).

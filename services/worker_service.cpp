@@ -18,6 +18,7 @@
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/runner.h"
 #include "phevsim_ddsPubSubTypes.h"
+#include "orchestrator/core/command_line.h"
 #include "plant/common/error.h"
 #include "scenario.pb.h"
 #include "services/convert.h"
@@ -37,13 +38,15 @@ struct WorkerOptions {
   uint32_t lanes = kDefaultLanes;
 };
 
-const char* kWorkerUsage =
-    "usage: phevsim worker [--lanes N] [--name NAME] [--domain N] [--group NAME] [--verbose]\n"
-    "\n"
-    "Hosts the plant and the energy manager of up to N farm scenarios at once\n"
-    "(default 32, at most 256) and runs them as `phevsim farm` ticks them. Announces\n"
-    "itself on DDS as NAME (default HOST-PID, at most 63 characters). Serves until\n"
-    "SIGINT / SIGTERM.\n";
+std::string worker_usage() {
+  return "usage: phevsim worker [--lanes N] [--name NAME] [--domain N] [--group NAME] [--verbose]\n"
+         "\n"
+         "Hosts the plant and the energy manager of up to N farm scenarios at once\n"
+         "(default 32, at most 256) and runs them as `phevsim farm` ticks them. Announces\n"
+         "itself on DDS as NAME (default HOST-PID, at most 63 characters).\n"
+         "\n" +
+         service_usage();
+}
 
 std::string host_name() {
   char buffer[kHostNameMaxLength + 1] = {};
@@ -52,32 +55,13 @@ std::string host_name() {
 }
 
 bool parse_worker_args(const std::vector<std::string>& args, WorkerOptions* out) {
-  std::vector<std::string> rest;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "-h" || a == "--help") {
-      std::cout << kWorkerUsage;
-      return false;
-    }
-    if (a == "--lanes" || a == "--name") {
-      if (i + 1 >= args.size()) throw Error(ErrorCode::kConfig, "worker: " + a + " needs a value");
-      const std::string& v = args[++i];
-      if (a == "--name") {
-        out->name = v;
-        continue;
-      }
-      char* end = nullptr;
-      const long lanes = std::strtol(v.c_str(), &end, 10);
-      if (end == v.c_str() || *end != '\0' || lanes < 1 || lanes > static_cast<long>(dds::kLanesPerWorkerMax)) {
-        throw Error(ErrorCode::kConfig, "worker: --lanes '" + v + "': an integer in 1.." +
-                                            std::to_string(dds::kLanesPerWorkerMax) + " is allowed");
-      }
-      out->lanes = static_cast<uint32_t>(lanes);
-      continue;
-    }
-    rest.push_back(a);
-  }
-  if (!parse_service_args(rest, "worker", &out->service)) return false;
+  std::string domain;
+  CLI::App app;
+  app.add_option("--lanes", out->lanes)->check(whole_number_in(1, dds::kLanesPerWorkerMax));
+  app.add_option("--name", out->name);
+  add_service_options(app, &out->service, &domain);
+  if (!parse_command_line(app, args, "worker", worker_usage())) return false;
+  apply_service_options(domain, "worker", &out->service);
   if (out->name.empty()) out->name = host_name() + "-" + std::to_string(::getpid());
   if (out->name.size() > dds::kWorkerNameMaxLength) {
     throw Error(ErrorCode::kConfig, "worker: --name '" + out->name + "' is longer than " +

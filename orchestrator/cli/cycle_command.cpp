@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "orchestrator/core/command_line.h"
 #include "plant/cycles/cycle_synth.h"
 #include "orchestrator/core/summary.h"
 #include "plant/cycles/drive_cycle.h"
@@ -71,23 +72,27 @@ int run_list() {
   return 0;
 }
 
+bool parse_list_args(const std::vector<std::string>& args) {
+  CLI::App app;
+  return parse_command_line(app, args, "cycle list", cycle_command_usage());
+}
+
+bool parse_stats_args(const std::vector<std::string>& args, bool* csv, std::vector<std::string>* cycles) {
+  CLI::App app;
+  app.add_flag("--csv", *csv);
+  app.add_option("CYCLE", *cycles);
+  if (!parse_command_line(app, args, "cycle stats", cycle_command_usage())) return false;
+  if (cycles->empty()) {
+    throw Error(ErrorCode::kConfig,
+                "cycle stats: no cycle given; name library cycles ('phevsim cycle list') or CSV files");
+  }
+  return true;
+}
+
 int run_stats(const std::vector<std::string>& args) {
   bool csv = false;
   std::vector<std::string> cycles;
-  for (size_t i = 1; i < args.size(); ++i) {
-    if (args[i] == "--csv") {
-      csv = true;
-    } else if (args[i].size() > 1 && args[i][0] == '-') {
-      throw Error(ErrorCode::kInput, "cycle stats: unknown option '" + args[i] +
-                                         "' (allowed: --csv); see 'phevsim cycle --help'");
-    } else {
-      cycles.push_back(args[i]);
-    }
-  }
-  if (cycles.empty()) {
-    throw Error(ErrorCode::kInput,
-                "cycle stats: no cycle given; name library cycles ('phevsim cycle list') or CSV files");
-  }
+  if (!parse_stats_args(args, &csv, &cycles)) return exit_code(ExitStatus::kOk);
   // Load everything first: a bad name fails before anything is printed.
   std::vector<std::pair<std::string, CycleStats>> results;
   for (const auto& c : cycles) {
@@ -155,30 +160,39 @@ bool ends_with(const std::string& text, const std::string& suffix) {
   return text.size() > suffix.size() && text.compare(text.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
 
-int run_synth(const std::vector<std::string>& args) {
-  // Flag -> (value text). Every flag takes one value.
-  const std::vector<std::string> known = {"--total-time-s", "--stop-time-s",  "--stops",         "--avg-speed-kmh",
-                                          "--avg-driving-speed-kmh", "--max-speed-kmh", "--distance-km",
-                                          "--hilliness-pct", "--seed",          "--name",          "--out"};
-  std::map<std::string, std::string> given;
-  for (size_t i = 1; i < args.size(); ++i) {
-    const std::string& flag = args[i];
-    if (std::find(known.begin(), known.end(), flag) == known.end()) {
-      synth_flag_error("unknown option '" + flag +
-                       "' (allowed: --total-time-s, --stop-time-s, --stops, --avg-speed-kmh, --avg-driving-speed-kmh, "
-                       "--max-speed-kmh, --distance-km, --hilliness-pct, --seed, --name, --out)");
-    }
-    if (i + 1 >= args.size()) synth_flag_error(flag + " needs a value");
-    if (given.count(flag)) synth_flag_error(flag + " given twice");
-    given[flag] = args[++i];
+// The flags of `cycle synth`, each with one value, in the order of the recipe.
+const std::vector<std::string>& synth_flags() {
+  static const std::vector<std::string> flags = {
+      "--total-time-s",  "--stop-time-s",   "--stops", "--avg-speed-kmh", "--avg-driving-speed-kmh",
+      "--max-speed-kmh", "--distance-km", "--hilliness-pct", "--seed", "--name", "--out"};
+  return flags;
+}
+
+// Flag -> value text of the flags given; their values are checked by run_synth, which
+// names what each allows.
+bool parse_synth_args(const std::vector<std::string>& args, std::map<std::string, std::string>* given) {
+  CLI::App app;
+  std::map<std::string, std::string> values;
+  std::map<std::string, CLI::Option*> options;
+  for (const std::string& flag : synth_flags()) options[flag] = app.add_option(flag, values[flag]);
+  if (!parse_command_line(app, args, "cycle synth", cycle_command_usage())) return false;
+  for (const std::string& flag : synth_flags()) {
+    if (options[flag]->count() > 0) (*given)[flag] = values[flag];
   }
   for (const char* required : {"--total-time-s", "--stop-time-s", "--stops", "--max-speed-kmh", "--distance-km", "--out"}) {
-    if (!given.count(required)) synth_flag_error(std::string("missing ") + required);
+    if (!given->count(required)) synth_flag_error(std::string("missing ") + required);
   }
-  if (!given.count("--avg-speed-kmh") && !given.count("--avg-driving-speed-kmh")) {
+  if (!given->count("--avg-speed-kmh") && !given->count("--avg-driving-speed-kmh")) {
     synth_flag_error("missing --avg-speed-kmh (distance / total time) or --avg-driving-speed-kmh "
                      "(distance / driving time)");
   }
+  return true;
+}
+
+int run_synth(const std::vector<std::string>& args) {
+  std::map<std::string, std::string> given;
+  if (!parse_synth_args(args, &given)) return exit_code(ExitStatus::kOk);
+  const std::vector<std::string>& known = synth_flags();
 
   SynthTargets targets;
   targets.total_time_s = parse_number("--total-time-s", given["--total-time-s"], "whole seconds >= 2");
@@ -336,31 +350,28 @@ std::string cycle_command_usage() {
          "The library is read from $PHEVSIM_DATA_DIR/plant/data/cycles when PHEVSIM_DATA_DIR is\n"
          "set, else from the source tree phevsim was built from. See docs/cycles.md.\n"
          "\n"
-         "Exit status: 0 on success, 2 on a bad command line, an unknown cycle, a bad file or\n"
-         "synth targets that are invalid, contradict each other or cannot be met; 3 when the\n"
-         "output file cannot be written.\n";
+         "A bad command line or synth targets that are invalid, contradict each other or\n"
+         "cannot be met exit with 2; an unknown cycle name or a cycle file that breaks the\n"
+         "rules with 3; an output file that cannot be written with 4.\n"
+         "\n" +
+         exit_status_lines({ExitStatus::kOk, ExitStatus::kConfig, ExitStatus::kInput, ExitStatus::kIo});
 }
 
 int run_cycle_command(const std::vector<std::string>& args) {
   for (const auto& a : args) {
     if (a == "--help" || a == "-h") {
       std::cout << cycle_command_usage();
-      return 0;
+      return exit_code(ExitStatus::kOk);
     }
   }
   if (args.empty()) {
-    throw Error(ErrorCode::kInput, "cycle: missing command (list, stats or synth); see 'phevsim cycle --help'");
+    throw Error(ErrorCode::kConfig, "cycle: missing command (list, stats or synth); see 'phevsim cycle --help'");
   }
-  if (args[0] == "list") {
-    if (args.size() > 1) {
-      throw Error(ErrorCode::kInput,
-                  "cycle list: unexpected argument '" + args[1] + "'; see 'phevsim cycle --help'");
-    }
-    return run_list();
-  }
-  if (args[0] == "stats") return run_stats(args);
-  if (args[0] == "synth") return run_synth(args);
-  throw Error(ErrorCode::kInput,
+  const std::vector<std::string> rest(args.begin() + 1, args.end());
+  if (args[0] == "list") return parse_list_args(rest) ? run_list() : exit_code(ExitStatus::kOk);
+  if (args[0] == "stats") return run_stats(rest);
+  if (args[0] == "synth") return run_synth(rest);
+  throw Error(ErrorCode::kConfig,
               "cycle: unknown command '" + args[0] + "' (allowed: list, stats, synth); see 'phevsim cycle --help'");
 }
 

@@ -4,13 +4,17 @@
 #include <cstdlib>
 #include <iostream>
 
+#include "orchestrator/core/command_line.h"
 #include "orchestrator/dds/farm.h"
 #include "plant/common/error.h"
 
 namespace phevsim {
 namespace {
 
-const char* farm_usage() {
+constexpr uint64_t kMaxLocalWorkers = 64;
+constexpr uint64_t kMaxWaitWorkers = 1024;
+
+std::string farm_usage() {
   return "usage: phevsim farm FARM.pbtxt [options]\n"
          "\n"
          "Expands the farm file (a base scenario and sweeps, idl/farm.proto) and runs every\n"
@@ -35,67 +39,43 @@ const char* farm_usage() {
          "  --quiet         no progress bar, no final lines\n"
          "  -h, --help      this text\n"
          "\n"
-         "exit status: 0 all done, 3 some scenario failed (see the table), 2 bad input,\n"
-         "4 the farm could not run (no worker, logger lost, interrupted)\n";
+         "\n"
+         "Paths in the farm file are relative to the farm file, except output_directory\n"
+         "(relative to the working directory); --out is relative to the working directory.\n"
+         "A scenario whose vehicle could not follow its cycle is marked failed in the table\n"
+         "(its files are written) and the farm goes on.\n"
+         "\n" +
+         exit_status_lines({ExitStatus::kOk, ExitStatus::kConfig, ExitStatus::kInput, ExitStatus::kIo,
+                            ExitStatus::kRunFailed, ExitStatus::kScenariosFailed});
 }
 
 }  // namespace
 
+bool parse_farm_args(const std::vector<std::string>& args, FarmRequest* request) {
+  bool no_files = false;
+  CLI::App app;
+  app.add_option("FARM", request->farm_path)->required();
+  app.add_flag("--dry-run", request->dry_run);
+  CLI::Option* resume = app.add_flag("--resume", request->resume);
+  app.add_flag("--fresh", request->fresh)->excludes(resume);
+  app.add_flag("--quiet", request->quiet);
+  app.add_flag("--no-files", no_files);
+  app.add_option("--out", request->out_dir);
+  app.add_option("--domain", request->domain);
+  app.add_option("--group", request->group);
+  app.add_option("--workers", request->workers)->check(whole_number_in(0, kMaxLocalWorkers));
+  app.add_option("--wait-workers", request->wait_workers)->check(whole_number_in(1, kMaxWaitWorkers));
+  app.add_option("--lanes", request->lanes)->check(whole_number_in(1, kMaxLanes));
+  if (!parse_command_line(app, args, "farm", farm_usage())) return false;
+  request->write_files = !no_files;
+  return true;
+}
+
 int farm_command(const std::vector<std::string>& args) {
   FarmRequest request;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&]() -> const std::string& {
-      if (i + 1 >= args.size()) throw Error(ErrorCode::kConfig, "farm: " + a + " needs a value");
-      return args[++i];
-    };
-    auto count = [&](long lo, long hi) {
-      const std::string& v = value();
-      char* end = nullptr;
-      const long n = std::strtol(v.c_str(), &end, 10);
-      if (end == v.c_str() || *end != '\0' || n < lo || n > hi) {
-        throw Error(ErrorCode::kConfig, "farm: " + a + " '" + v + "': an integer in " + std::to_string(lo) + ".." +
-                                            std::to_string(hi) + " is allowed");
-      }
-      return static_cast<int>(n);
-    };
-    if (a == "-h" || a == "--help") {
-      std::cout << farm_usage();
-      return 0;
-    } else if (a == "--dry-run") {
-      request.dry_run = true;
-    } else if (a == "--resume") {
-      request.resume = true;
-    } else if (a == "--fresh") {
-      request.fresh = true;
-    } else if (a == "--quiet") {
-      request.quiet = true;
-    } else if (a == "--no-files") {
-      request.write_files = false;
-    } else if (a == "--out") {
-      request.out_dir = value();
-    } else if (a == "--domain") {
-      request.domain = value();
-    } else if (a == "--group") {
-      request.group = value();
-    } else if (a == "--workers") {
-      request.workers = count(0, 64);
-    } else if (a == "--wait-workers") {
-      request.wait_workers = count(1, 1024);
-    } else if (a == "--lanes") {
-      request.lanes = count(1, kMaxLanes);
-    } else if (!a.empty() && a[0] == '-') {
-      throw Error(ErrorCode::kConfig, "farm: unknown option '" + a + "'\n" + farm_usage());
-    } else if (request.farm_path.empty()) {
-      request.farm_path = a;
-    } else {
-      throw Error(ErrorCode::kConfig, "farm: one farm file expected, got also '" + a + "'");
-    }
-  }
-  if (request.farm_path.empty()) throw Error(ErrorCode::kConfig, std::string("farm: no farm file\n") + farm_usage());
-  if (request.resume && request.fresh) throw Error(ErrorCode::kConfig, "farm: --resume and --fresh exclude each other");
+  if (!parse_farm_args(args, &request)) return exit_code(ExitStatus::kOk);
   const FarmOutcome outcome = run_farm_request(request);
-  if (request.dry_run) return 0;
+  if (request.dry_run) return exit_code(ExitStatus::kOk);
   if (!request.quiet) {
     const double rate = outcome.stepping_s > 0 ? static_cast<double>(outcome.steps) / outcome.stepping_s : 0;
     std::printf("farm: %zu done, %zu failed, %zu kept from before; %llu scenario-steps in %.2f s of stepping "
@@ -104,7 +84,7 @@ int farm_command(const std::vector<std::string>& args) {
                 outcome.stepping_s, rate, outcome.wall_s);
     std::printf("table: %s\n", outcome.table_path.c_str());
   }
-  return outcome.failed > 0 ? 3 : 0;
+  return exit_code(outcome.failed > 0 ? ExitStatus::kScenariosFailed : ExitStatus::kOk);
 }
 
 }  // namespace phevsim

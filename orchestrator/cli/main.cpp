@@ -2,9 +2,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
+#include "orchestrator/cli/controllers_command.h"
 #include "orchestrator/cli/cycle_command.h"
 #include "orchestrator/cli/farm_command.h"
 #include "orchestrator/cli/predictor_command.h"
@@ -17,8 +19,8 @@
 
 namespace {
 
-const char* kUsage =
-    "usage: phevsim COMMAND [args]\n"
+std::string usage() {
+  return "usage: phevsim COMMAND [args]\n"
     "\n"
     "Simulation of a series-parallel plug-in hybrid (Mitsubishi Outlander PHEV class)\n"
     "and its energy management.\n"
@@ -31,6 +33,7 @@ const char* kUsage =
     "  farm FARM.pbtxt         run a sweep of scenarios on workers; one table of results\n"
     "  worker                  DDS service: hosts many farm scenarios at once\n"
     "  monitor                 live view of the scenarios running over DDS (read-only)\n"
+    "  controllers             the energy managers a scenario can name, one line each\n"
     "  cycle list              the drive cycles shipped with phevsim\n"
     "  cycle stats CYCLE...    distance, times, speeds and stops of cycles (paper Table 2)\n"
     "  predictor dataset|train the EV-mode SOC forecaster: training data, training\n"
@@ -39,7 +42,13 @@ const char* kUsage =
     "  help                    this text\n"
     "\n"
     "`phevsim COMMAND --help` describes each command. Run-time data (cycles, maps,\n"
-    "vehicles) is read from $PHEVSIM_DATA_DIR, else from the source tree.\n";
+    "vehicles) is read from $PHEVSIM_DATA_DIR, else from the source tree. Paths in a\n"
+    "scenario, vehicle or farm file are relative to that file (a farm's output_directory\n"
+    "excepted); paths on the command line to the working directory.\n"
+    "\n"
+    "exit status (every command):\n" +
+    phevsim::exit_status_table_text();
+}
 
 // Leaves without static destructors: Fast DDS' teardown waits 1-2 s for its own
 // threads after every participant is already deleted (measured), which would be
@@ -54,6 +63,7 @@ const char* kUsage =
 
 int dispatch(const std::string& command, const std::vector<std::string>& rest) {
   if (command == "run") return phevsim::run_command(rest);
+  if (command == "controllers") return phevsim::controllers_command(rest);
   if (command == "cycle") return phevsim::run_cycle_command(rest);
   if (command == "plant") return phevsim::services::plant_main(rest);
   if (command == "controller") return phevsim::services::controller_main(rest);
@@ -64,8 +74,8 @@ int dispatch(const std::string& command, const std::vector<std::string>& rest) {
   if (command == "rank") return phevsim::rank_command(rest);
   if (command == "reproduce") return phevsim::reproduce_command(rest);
   if (command == "predictor") return phevsim::run_predictor_command(rest);
-  std::cerr << "phevsim: unknown command '" << command << "'\n" << kUsage;
-  return 2;
+  std::cerr << "phevsim: error: unknown command '" << command << "'; see 'phevsim --help'\n";
+  return phevsim::exit_code(phevsim::ExitStatus::kConfig);
 }
 
 }  // namespace
@@ -73,18 +83,23 @@ int dispatch(const std::string& command, const std::vector<std::string>& rest) {
 int main(int argc, char** argv) {
   std::vector<std::string> args(argv + 1, argv + argc);
   if (args.empty() || args[0] == "help" || args[0] == "--help" || args[0] == "-h") {
-    std::cout << kUsage;
-    return args.empty() ? 2 : 0;
+    std::cout << usage();
+    return phevsim::exit_code(args.empty() ? phevsim::ExitStatus::kConfig : phevsim::ExitStatus::kOk);
   }
   const std::string command = args[0];
   const std::vector<std::string> rest(args.begin() + 1, args.end());
   try {
+    // The test hook of tests/orchestrator/cli/exit_codes_test.cpp: an exception that is
+    // not an Error, as a bug would throw, to check its exit status.
+    if (std::getenv("PHEVSIM_TEST_INTERNAL_ERROR") != nullptr) {
+      throw std::logic_error("PHEVSIM_TEST_INTERNAL_ERROR is set");
+    }
     leave(dispatch(command, rest));
   } catch (const phevsim::Error& e) {
     std::cerr << "phevsim: error: " << e.what() << "\n";
     leave(e.exit_status());
   } catch (const std::exception& e) {
     std::cerr << "phevsim: internal error: " << e.what() << "\n";
-    leave(70);
+    leave(phevsim::exit_code(phevsim::ExitStatus::kInternal));
   }
 }

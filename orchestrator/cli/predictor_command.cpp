@@ -11,6 +11,7 @@
 
 #include "controller/soc_predictor.h"
 #include "controller/training/soc_predictor_training.h"
+#include "orchestrator/core/command_line.h"
 #include "orchestrator/studies/predictor_dataset.h"
 #include "plant/common/files.h"
 #include "orchestrator/core/summary.h"
@@ -25,6 +26,12 @@ namespace {
 const char* const kPlotScript = "controller/data/plot_parity.py";
 // Debian's interpreter: the one python3-matplotlib installs for (docs/architecture.md §7).
 const char* const kPython = "/usr/bin/python3";
+// Bounds of the command-line counts (what a 2-core machine can do in a day and beyond).
+constexpr uint64_t kMaxSegments = 1000000;
+constexpr uint64_t kMaxRowsPerSegment = 100000;
+constexpr uint64_t kMaxThreads = 64;
+constexpr uint64_t kMaxEpochs = 100000;
+constexpr uint64_t kMaxHiddenWidth = 4096;
 
 std::string fixed(double v, int digits) {
   char b[48];
@@ -58,36 +65,21 @@ std::vector<std::string> split_list(const std::string& text) {
   return out;
 }
 
-const std::string& value_of(const std::vector<std::string>& args, size_t* i) {
-  if (*i + 1 >= args.size()) throw Error(ErrorCode::kConfig, "predictor: " + args[*i] + " needs a value\n" + predictor_usage());
-  return args[++*i];
+bool parse_dataset_args(const std::vector<std::string>& args, PredictorDatasetOptions* options, std::string* out) {
+  CLI::App app;
+  app.add_option("--out", *out)->required();
+  app.add_option("--seed", options->seed)->check(whole_number_in(0, UINT64_MAX));
+  app.add_option("--segments", options->segments)->check(whole_number_in(1, kMaxSegments));
+  app.add_option("--rows-per-segment", options->rows_per_segment)->check(whole_number_in(1, kMaxRowsPerSegment));
+  app.add_option("--vehicle", options->vehicle_file);
+  app.add_option("--threads", options->threads)->check(whole_number_in(1, kMaxThreads));
+  return parse_command_line(app, args, "predictor dataset", predictor_usage());
 }
 
 int dataset_command(const std::vector<std::string>& args) {
   PredictorDatasetOptions options;
   std::string out;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "-h" || a == "--help") {
-      std::cout << predictor_usage();
-      return 0;
-    } else if (a == "--out") {
-      out = value_of(args, &i);
-    } else if (a == "--seed") {
-      options.seed = parse_count(a, value_of(args, &i), 0, UINT64_MAX);
-    } else if (a == "--segments") {
-      options.segments = static_cast<int>(parse_count(a, value_of(args, &i), 1, 1000000));
-    } else if (a == "--rows-per-segment") {
-      options.rows_per_segment = static_cast<int>(parse_count(a, value_of(args, &i), 1, 100000));
-    } else if (a == "--vehicle") {
-      options.vehicle_file = value_of(args, &i);
-    } else if (a == "--threads") {
-      options.threads = static_cast<int>(parse_count(a, value_of(args, &i), 1, 64));
-    } else {
-      throw Error(ErrorCode::kConfig, "predictor dataset: unknown argument '" + a + "'\n" + predictor_usage());
-    }
-  }
-  if (out.empty()) throw Error(ErrorCode::kConfig, std::string("predictor dataset: --out FILE.csv is required\n") + predictor_usage());
+  if (!parse_dataset_args(args, &options, &out)) return exit_code(ExitStatus::kOk);
   PredictorDatasetStats stats;
   const std::string csv = generate_predictor_dataset(options, &stats);
   write_file_atomically(out, csv);
@@ -114,44 +106,45 @@ std::string metrics_row(const char* split, const PredictorFitMetrics& m) {
          fixed(m.max_abs_error_pct, 2) + " |\n";
 }
 
-int train_command(const std::vector<std::string>& args) {
+struct TrainArgs {
   PredictorTrainingOptions options;
   std::string data_path, model_path, report_dir;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "-h" || a == "--help") {
-      std::cout << predictor_usage();
-      return 0;
-    } else if (a == "--data") {
-      data_path = value_of(args, &i);
-    } else if (a == "--out") {
-      model_path = value_of(args, &i);
-    } else if (a == "--report") {
-      report_dir = value_of(args, &i);
-    } else if (a == "--seed") {
-      options.seed = parse_count(a, value_of(args, &i), 0, UINT64_MAX);
-    } else if (a == "--test-cycles") {
-      options.test_cycles = split_list(value_of(args, &i));
-    } else if (a == "--epochs") {
-      options.max_epochs = static_cast<int>(parse_count(a, value_of(args, &i), 1, 100000));
-    } else if (a == "--hidden") {
-      options.hidden_widths.clear();
-      for (const auto& w : split_list(value_of(args, &i))) {
-        options.hidden_widths.push_back(static_cast<int>(parse_count("--hidden", w, 1, 4096)));
-      }
-    } else if (a == "--activation") {
-      const std::string& v = value_of(args, &i);
-      if (v != "tanh" && v != "relu") throw Error(ErrorCode::kConfig, "predictor train: --activation tanh or relu");
-      options.tanh_activation = v == "tanh";
-    } else {
-      throw Error(ErrorCode::kConfig, "predictor train: unknown argument '" + a + "'\n" + predictor_usage());
+};
+
+bool parse_train_args(const std::vector<std::string>& args, TrainArgs* out) {
+  PredictorTrainingOptions& options = out->options;
+  std::string test_cycles, hidden, activation = options.tanh_activation ? "tanh" : "relu";
+  CLI::App app;
+  app.add_option("--data", out->data_path)->required();
+  app.add_option("--out", out->model_path)->required();
+  app.add_option("--report", out->report_dir)->required();
+  app.add_option("--seed", options.seed)->check(whole_number_in(0, UINT64_MAX));
+  CLI::Option* test_option = app.add_option("--test-cycles", test_cycles);
+  app.add_option("--epochs", options.max_epochs)->check(whole_number_in(1, kMaxEpochs));
+  CLI::Option* hidden_option = app.add_option("--hidden", hidden);
+  app.add_option("--activation", activation)->check(CLI::IsMember({"tanh", "relu"}));
+  if (!parse_command_line(app, args, "predictor train", predictor_usage())) return false;
+  if (test_option->count() > 0) options.test_cycles = split_list(test_cycles);
+  if (options.test_cycles.empty()) {
+    throw Error(ErrorCode::kConfig, "predictor train: --test-cycles needs a cycle name; see 'phevsim predictor --help'");
+  }
+  if (hidden_option->count() > 0) {
+    options.hidden_widths.clear();
+    for (const auto& w : split_list(hidden)) {
+      options.hidden_widths.push_back(static_cast<int>(parse_count("--hidden", w, 1, kMaxHiddenWidth)));
     }
   }
-  if (data_path.empty() || model_path.empty() || report_dir.empty()) {
-    throw Error(ErrorCode::kConfig, std::string("predictor train: --data, --out and --report are required\n") +
-                                        predictor_usage());
-  }
-  if (options.test_cycles.empty()) throw Error(ErrorCode::kConfig, "predictor train: --test-cycles needs a cycle name");
+  options.tanh_activation = activation == "tanh";
+  return true;
+}
+
+int train_command(const std::vector<std::string>& args) {
+  TrainArgs parsed;
+  if (!parse_train_args(args, &parsed)) return exit_code(ExitStatus::kOk);
+  const PredictorTrainingOptions& options = parsed.options;
+  const std::string& data_path = parsed.data_path;
+  const std::string& model_path = parsed.model_path;
+  const std::string& report_dir = parsed.report_dir;
   const PredictorDataset data = read_predictor_dataset(data_path);
   make_directories(report_dir);
   const PredictorTrainingResult r = train_soc_predictor(data, options, model_path);
@@ -265,7 +258,7 @@ int train_command(const std::vector<std::string>& args) {
 
 }  // namespace
 
-const char* predictor_usage() {
+std::string predictor_usage() {
   return "usage: phevsim predictor dataset --out FILE.csv [options]\n"
          "       phevsim predictor train --data FILE.csv --out MODEL.pt --report DIR [options]\n"
          "\n"
@@ -290,18 +283,20 @@ const char* predictor_usage() {
          "  --hidden 64,64        hidden layer widths (default 64,64)\n"
          "  --activation NAME     tanh (default) or relu\n"
          "\n"
-         "exit status: 0 done, 2 bad arguments or input, 3 cannot write output\n";
+         "\n" +
+         exit_status_lines({ExitStatus::kOk, ExitStatus::kConfig, ExitStatus::kInput, ExitStatus::kIo});
 }
 
 int run_predictor_command(const std::vector<std::string>& args) {
   if (args.empty() || args[0] == "-h" || args[0] == "--help") {
     std::cout << predictor_usage();
-    return args.empty() ? 2 : 0;
+    return exit_code(args.empty() ? ExitStatus::kConfig : ExitStatus::kOk);
   }
   const std::vector<std::string> rest(args.begin() + 1, args.end());
   if (args[0] == "dataset") return dataset_command(rest);
   if (args[0] == "train") return train_command(rest);
-  throw Error(ErrorCode::kConfig, "predictor: unknown subcommand '" + args[0] + "'\n" + predictor_usage());
+  throw Error(ErrorCode::kConfig,
+              "predictor: unknown command '" + args[0] + "' (allowed: dataset, train); see 'phevsim predictor --help'");
 }
 
 }  // namespace phevsim

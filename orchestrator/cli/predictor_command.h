@@ -7,7 +7,7 @@
 
 namespace phevsim {
 
-const char* predictor_usage();
+std::string predictor_usage();
 
 // `predictor dataset ...` and `predictor train ...`; returns the exit status. Throws
 // phevsim::Error on bad arguments or input.

@@ -9,6 +9,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "orchestrator/core/command_line.h"
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/dds/dds_run.h"
 #include "orchestrator/core/runner.h"
@@ -18,17 +19,22 @@
 #include "plant/common/error.h"
 
 namespace phevsim {
-const char* run_usage() {
+std::string run_usage() {
   return "usage: phevsim run SCENARIO.pbtxt [options]\n"
          "\n"
          "Runs one scenario and writes trace.csv (one row per step, units in the column\n"
          "names) and summary.json into the output folder, then prints the summary table.\n"
-         "Nothing is written unless the run completes. By default the run goes over DDS:\n"
-         "the plant, controller and logger services are started as child processes on\n"
-         "this host (shared memory and UDP on 127.0.0.1 only) and stopped at the end.\n"
+         "Nothing is written unless the run completes. A run whose vehicle could not follow\n"
+         "its cycle (speed error above 2 km/h for more than 1 s) is a failed run: its files\n"
+         "are written, the table printed, and it exits with status 5 naming the worst speed\n"
+         "error. By default the run goes over DDS: the plant, controller and logger services\n"
+         "are started as child processes on this host (shared memory and UDP on 127.0.0.1\n"
+         "only) and stopped at the end.\n"
          "\n"
          "options:\n"
-         "  --out DIR       output folder (default: the scenario's output.directory, else ./out)\n"
+         "  --out DIR       output folder, relative to the working directory (default: the\n"
+         "                  scenario's output.directory, relative to the scenario file, else\n"
+         "                  ./out)\n"
          "  --in-process    run plant and controller in this process, without DDS\n"
          "  --attach        use plant, controller and logger services already running\n"
          "                  (`phevsim plant`, `phevsim controller`, `phevsim logger`)\n"
@@ -38,45 +44,38 @@ const char* run_usage() {
          "  --no-files      print the summary only; write nothing\n"
          "  --quiet         no progress bar, no table (files are still written)\n"
          "  -h, --help      this text\n"
-         "\n"
-         "exit status: 0 done, 2 bad configuration or input, 3 cannot write output, 4 run failed\n";
+         "\n" +
+         exit_status_lines({ExitStatus::kOk, ExitStatus::kConfig, ExitStatus::kInput, ExitStatus::kIo,
+                            ExitStatus::kRunFailed});
+}
+
+bool parse_run_args(const std::vector<std::string>& args, RunRequest* request) {
+  request->in_process = false;  // the command line runs over DDS unless told otherwise
+  bool no_files = false;
+  CLI::App app;
+  app.add_option("SCENARIO", request->scenario_path)->required();
+  app.add_option("--out", request->out_dir);
+  CLI::Option* in_process = app.add_flag("--in-process", request->in_process);
+  app.add_flag("--attach", request->attach)->excludes(in_process);
+  app.add_option("--domain", request->domain);
+  app.add_option("--group", request->group);
+  app.add_flag("--no-files", no_files);
+  app.add_flag("--quiet", request->quiet);
+  if (!parse_command_line(app, args, "run", run_usage())) return false;
+  request->write_files = !no_files;
+  return true;
 }
 
 int run_command(const std::vector<std::string>& args) {
   RunRequest request;
-  request.in_process = false;  // the command line runs over DDS unless told otherwise
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    if (a == "-h" || a == "--help") {
-      std::cout << run_usage();
-      return 0;
-    } else if (a == "--out") {
-      if (i + 1 >= args.size()) throw Error(ErrorCode::kConfig, "run: --out needs a folder");
-      request.out_dir = args[++i];
-    } else if (a == "--in-process") {
-      request.in_process = true;
-    } else if (a == "--attach") {
-      request.attach = true;
-    } else if (a == "--domain" || a == "--group") {
-      if (i + 1 >= args.size()) throw Error(ErrorCode::kConfig, "run: " + a + " needs a value");
-      (a == "--domain" ? request.domain : request.group) = args[++i];
-    } else if (a == "--no-files") {
-      request.write_files = false;
-    } else if (a == "--quiet") {
-      request.quiet = true;
-    } else if (!a.empty() && a[0] == '-') {
-      throw Error(ErrorCode::kConfig, "run: unknown option '" + a + "'\n" + run_usage());
-    } else if (request.scenario_path.empty()) {
-      request.scenario_path = a;
-    } else {
-      throw Error(ErrorCode::kConfig, "run: one scenario file expected, got also '" + a + "'");
-    }
-  }
-  if (request.scenario_path.empty()) throw Error(ErrorCode::kConfig, std::string("run: no scenario file\n") + run_usage());
-  if (request.in_process && request.attach) throw Error(ErrorCode::kConfig, "run: --in-process and --attach exclude each other");
+  if (!parse_run_args(args, &request)) return exit_code(ExitStatus::kOk);
   const results::RunSummary s = run_scenario(request);
   if (!request.quiet) std::cout << summary_table(s);
-  return 0;
+  if (s.cycle_not_followed()) {
+    throw Error(ErrorCode::kRuntime, "run: " + cycle_not_followed_reason(s) +
+                                         (request.write_files ? "; trace.csv and summary.json are written" : ""));
+  }
+  return exit_code(ExitStatus::kOk);
 }
 
 }  // namespace phevsim

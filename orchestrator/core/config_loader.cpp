@@ -2,10 +2,13 @@
 
 #include <sys/stat.h>
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <sstream>
+#include <vector>
 
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/io/tokenizer.h>
@@ -22,11 +25,61 @@ namespace {
 
 namespace pb = google::protobuf;
 
+// Edits (insert, delete, substitute one character) that turn `a` into `b`.
+size_t edit_distance(const std::string& a, const std::string& b) {
+  std::vector<size_t> row(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    size_t diagonal = row[0];
+    row[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j) {
+      const size_t above = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diagonal + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diagonal = above;
+    }
+  }
+  return row[b.size()];
+}
+
+// A name further than this from every field is a different word, not a typo: about
+// one edit in three characters, at least two.
+size_t max_typo_edits(const std::string& name) { return std::max<size_t>(2, name.size() / 3); }
+
+}  // namespace
+
+std::string nearest_field_name(const pb::Descriptor& message, const std::string& name) {
+  std::string best;
+  size_t best_edits = max_typo_edits(name) + 1;
+  for (int i = 0; i < message.field_count(); ++i) {
+    const std::string& candidate = message.field(i)->name();
+    const size_t edits = edit_distance(name, candidate);
+    if (edits < best_edits) best = candidate, best_edits = edits;
+  }
+  return best;
+}
+
+namespace {
+
+// Protobuf's text parser says `Message type "T" has no field named "F".`: the nearest
+// field of T, as " (did you mean 'G'?)", or "" when none is near.
+std::string field_suggestion(const std::string& message) {
+  static const std::regex unknown_field(R"re(Message type "([^"]+)" has no field named "([^"]+)")re");
+  std::smatch match;
+  if (!std::regex_search(message, match, unknown_field)) return "";
+  const pb::Descriptor* type = pb::DescriptorPool::generated_pool()->FindMessageTypeByName(match[1].str());
+  if (type == nullptr) return "";
+  const std::string nearest = nearest_field_name(*type, match[2].str());
+  return nearest.empty() ? "" : " (did you mean '" + nearest + "'?)";
+}
+
 class Collector : public pb::io::ErrorCollector {
  public:
   explicit Collector(std::string path) : path_(std::move(path)) {}
   void AddError(int line, int column, const std::string& message) override {
-    if (first_.empty()) first_ = path_ + ":" + std::to_string(line + 1) + ":" + std::to_string(column + 1) + ": " + message;
+    if (first_.empty()) {
+      first_ = path_ + ":" + std::to_string(line + 1) + ":" + std::to_string(column + 1) + ": " + message +
+               field_suggestion(message);
+    }
   }
   void AddWarning(int, int, const std::string&) override {}
   const std::string& first() const { return first_; }
@@ -152,21 +205,53 @@ std::string parent_dir(const std::string& path) {
   return path.substr(0, slash);
 }
 
-void load_config_file(const std::string& path, pb::Message* message) {
+namespace {
+
+void load_config_file_with_locations(const std::string& path, pb::Message* message,
+                                     pb::TextFormat::ParseInfoTree* tree) {
   std::ifstream in(path);
   if (!in) throw Error(ErrorCode::kConfig, path + ": cannot open file");
   std::stringstream buffer;
   buffer << in.rdbuf();
   Collector collector(path);
   pb::TextFormat::Parser parser;
-  pb::TextFormat::ParseInfoTree tree;
   parser.RecordErrorsTo(&collector);
-  parser.WriteLocationsTo(&tree);
+  parser.WriteLocationsTo(tree);
   if (!parser.ParseFromString(buffer.str(), message)) {
     throw Error(ErrorCode::kConfig, collector.first().empty() ? path + ": cannot parse" : collector.first());
   }
-  Validator{path, parent_dir(path)}.check(*message, &tree, "", 0);
+  Validator{path, parent_dir(path)}.check(*message, tree, "", 0);
   absolutize_files(message, parent_dir(path));
+}
+
+// A parameter block of ControllerSpec is named after its controller (cdcs { }, ecms { },
+// ...): a block of a controller the scenario does not select would be ignored, so it is
+// an error, not silence.
+void reject_unselected_controller_blocks(const config::ScenarioSpec& spec, const std::string& path,
+                                         const pb::TextFormat::ParseInfoTree& tree) {
+  const config::ControllerSpec& controller = spec.controller();
+  const pb::Descriptor* d = controller.GetDescriptor();
+  const pb::Reflection* r = controller.GetReflection();
+  const pb::FieldDescriptor* controller_field = spec.GetDescriptor()->FindFieldByName("controller");
+  const pb::TextFormat::ParseInfoTree* nested = tree.GetTreeForNested(controller_field, -1);
+  for (int i = 0; i < d->field_count(); ++i) {
+    const pb::FieldDescriptor* f = d->field(i);
+    if (f->cpp_type() != pb::FieldDescriptor::CPPTYPE_MESSAGE || !r->HasField(controller, f)) continue;
+    if (f->name() == controller.name()) continue;
+    int line = nested ? nested->GetLocation(f, -1).line : -1;
+    if (line < 0) line = tree.GetLocation(controller_field, -1).line;
+    throw Error(ErrorCode::kConfig, path + (line >= 0 ? ":" + std::to_string(line + 1) : std::string()) +
+                                        ": field 'controller." + f->name() + "': parameters of controller '" +
+                                        f->name() + "', but the selected controller is '" + controller.name() +
+                                        "' (controller.name); remove the block or select '" + f->name() + "'");
+  }
+}
+
+}  // namespace
+
+void load_config_file(const std::string& path, pb::Message* message) {
+  pb::TextFormat::ParseInfoTree tree;
+  load_config_file_with_locations(path, message, &tree);
 }
 
 DriveCycle resolve_cycle(const config::CycleSpec& spec, const std::string& base_dir) {
@@ -191,7 +276,13 @@ void validate_config(const std::string& where, const std::string& base_dir, pb::
 
 LoadedScenario load_scenario(const std::string& path) {
   config::ScenarioSpec spec;
-  load_config_file(path, &spec);
+  pb::TextFormat::ParseInfoTree tree;
+  load_config_file_with_locations(path, &spec, &tree);
+  reject_unselected_controller_blocks(spec, path, tree);
+  // One path rule: a path written in a file is relative to that file's folder.
+  if (spec.output().has_directory()) {
+    spec.mutable_output()->set_directory(absolute_normal_path(join_path(parent_dir(path), spec.output().directory())));
+  }
   return load_scenario_spec(std::move(spec), path);
 }
 

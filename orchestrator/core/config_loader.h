@@ -24,6 +24,11 @@ void load_config_file(const std::string& path, google::protobuf::Message* messag
 // (is_file) fields are resolved against `base_dir` and made absolute.
 void validate_config(const std::string& where, const std::string& base_dir, google::protobuf::Message* message);
 
+// The field of `message` nearest to `name` (edit distance), "" when none is within
+// a typo's reach (about one edit in three characters): the "did you mean" of an
+// unknown field.
+std::string nearest_field_name(const google::protobuf::Descriptor& message, const std::string& name);
+
 // The folder of a path ("." for a bare file name).
 std::string parent_dir(const std::string& path);
 
@@ -37,8 +42,10 @@ struct LoadedScenario {
   SampledCycle sampled;
 };
 
-// Loads the scenario, its vehicle file and its cycle; checks the controller name and
-// cross-field rules (SOC window). Throws Error(kConfig / kInput).
+// Loads the scenario, its vehicle file and its cycle; checks the controller name,
+// rejects a parameter block of a controller not selected and cross-field rules (SOC
+// window). output.directory, when given, is made absolute against the scenario's
+// folder like every other path in the file. Throws Error(kConfig / kInput).
 LoadedScenario load_scenario(const std::string& path);
 // The same for a scenario already parsed and validated (validate_config: every file
 // field absolute); `where` names it in errors.

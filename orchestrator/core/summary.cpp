@@ -159,6 +159,10 @@ std::string summary_table(const results::RunSummary& s) {
     std::snprintf(line, sizeof line, "  %-38s %12.3f  %s\n", label, value, unit);
     os << line;
   };
+  auto count_row = [&](const char* label, unsigned long long count) {
+    std::snprintf(line, sizeof line, "  %-38s %8llu\n", label, count);
+    os << line;
+  };
   os << "scenario " << s.scenario() << " | vehicle " << s.vehicle() << " | cycle " << s.cycle() << " | controller "
      << s.controller() << "\n";
   row("distance", s.distance_km(), "km");
@@ -166,9 +170,9 @@ std::string summary_table(const results::RunSummary& s) {
   row("electricity", s.electricity_kwh_per_100km(), "kWh/100 km");
   row("electricity as gasoline (8.9 kWh/L)", s.electricity_gasoline_equivalent_l_per_100km(), "L/100 km");
   row("total gasoline equivalent", s.total_gasoline_equivalent_l_per_100km(), "L/100 km");
-  row("fuel, SOC-corrected (net battery energy", s.fuel_soc_corrected_l_per_100km(), "L/100 km");
-  std::snprintf(line, sizeof line, "    charged at %.0f g of fuel per kWh)\n", s.soc_correction_rate_g_per_kwh());
-  os << line;
+  char corrected[64];
+  std::snprintf(corrected, sizeof corrected, "fuel, SOC-corrected (at %.0f g/kWh)", s.soc_correction_rate_g_per_kwh());
+  row(corrected, s.fuel_soc_corrected_l_per_100km(), "L/100 km");
   row("CO2", s.co2_g_per_km(), "g/km");
   row("HC", s.hc_g_per_km(), "g/km");
   row("CO", s.co_g_per_km(), "g/km");
@@ -177,19 +181,29 @@ std::string summary_table(const results::RunSummary& s) {
   row("SOC final", s.final_soc_pct(), "%");
   row("delta SOC (initial - final)", s.delta_soc_pct(), "%");
   row("SOH final (capacity)", s.final_soh_capacity_pct(), "%");
-  row("time EV / series", s.time_ev_s(), "s");
-  row("", s.time_series_s(), "s");
-  row("time parallel / engine", s.time_parallel_s(), "s");
-  row("", s.time_engine_s(), "s");
-  row("engine starts", s.engine_starts(), "");
+  row("time EV", s.time_ev_s(), "s");
+  row("time series", s.time_series_s(), "s");
+  row("time parallel", s.time_parallel_s(), "s");
+  row("time engine only", s.time_engine_s(), "s");
+  count_row("engine starts", s.engine_starts());
+  count_row("steps", s.steps());
   row("energy from engine (brake work)", s.engine_work_kwh(), "kWh");
   row("energy from battery (discharge)", s.battery_discharge_kwh(), "kWh");
   row("engine share", s.engine_share_pct(), "%");
   row("speed error RMS", s.speed_error_rms_kmh(), "km/h");
   row("speed error max", s.speed_error_max_kmh(), "km/h");
   row("energy balance residual", s.energy().residual_pct(), "%");
-  if (s.cycle_not_followed()) os << "  WARNING: the vehicle could not follow the cycle (error > 2 km/h for > 1 s)\n";
+  if (s.cycle_not_followed()) os << "  FAILED: " << cycle_not_followed_reason(s) << "\n";
   return os.str();
+}
+
+std::string cycle_not_followed_reason(const results::RunSummary& s) {
+  char reason[200];
+  std::snprintf(reason, sizeof reason,
+                "the vehicle could not follow the cycle (speed error above %g km/h for more than %g s; worst %.1f "
+                "km/h)",
+                kFollowToleranceSpeed_kmh, kFollowToleranceTime_s, s.speed_error_max_kmh());
+  return reason;
 }
 
 }  // namespace phevsim

@@ -55,7 +55,12 @@ class SummaryBuilder final : public StepObserver {
 };
 
 std::string summary_to_json(const results::RunSummary& s);
-// The printed table of a summary.
+// The printed table of a summary: one value per label, counts as integers.
 std::string summary_table(const results::RunSummary& s);
+// Why a run that could not follow its cycle failed (docs/user-guide.md, "Exit
+// status"), with the worst speed deviation: "the vehicle could not follow the cycle
+// (speed error above 2 km/h for more than 1 s; worst 25.3 km/h)". Both `run` and a
+// farm say it.
+std::string cycle_not_followed_reason(const results::RunSummary& s);
 
 }  // namespace phevsim

@@ -7,6 +7,7 @@
 #include <cstdio>
 #include <set>
 
+#include "orchestrator/core/summary.h"
 #include "orchestrator/dds/dds_children.h"
 #include "phevsim_ddsPubSubTypes.h"
 #include "plant/common/error.h"
@@ -345,7 +346,7 @@ class FarmScheduler {
       t.result.has_summary = true;
       t.k = jobs_[job].steps;
       if (t.result.summary.cycle_not_followed()) {
-        finish(job, false, "the vehicle could not follow the cycle (speed error above 2 km/h for more than 1 s)");
+        finish(job, false, cycle_not_followed_reason(t.result.summary));
       } else {
         finish(job, true, "");
       }

@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <iostream>
 
+#include "orchestrator/core/command_line.h"
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/dds/farm.h"
 #include "orchestrator/core/farm_spec.h"
@@ -35,7 +36,7 @@ constexpr const char* kReportExtension = ".md";
 constexpr int kMaxWorkers = 64;
 constexpr int kExecFailed = 127;
 
-const char* reproduce_usage() {
+std::string reproduce_usage() {
   return "usage: phevsim reproduce [options]\n"
          "\n"
          "Runs the paper's section 5 (EV mode, constant speeds, WLTC power split and\n"
@@ -57,8 +58,12 @@ const char* reproduce_usage() {
          "  --quiet         no progress, no final lines\n"
          "  -h, --help      this text\n"
          "\n"
-         "exit status: 0 done, 3 some scenario failed (the report marks it), 2 bad input or\n"
-         "python3 / matplotlib missing, 4 the farm or the report could not run\n";
+         "\n"
+         "A missing /usr/bin/python3 or matplotlib is a configuration error (2); a scenario\n"
+         "that failed is marked in the report, which is still written (6).\n"
+         "\n" +
+         exit_status_lines({ExitStatus::kOk, ExitStatus::kConfig, ExitStatus::kInput, ExitStatus::kIo,
+                            ExitStatus::kRunFailed, ExitStatus::kScenariosFailed});
 }
 
 bool ends_with(const std::string& text, const std::string& tail) {
@@ -181,38 +186,19 @@ ReproduceOutcome run_reproduce(const ReproduceRequest& request) {
   return outcome;
 }
 
+bool parse_reproduce_args(const std::vector<std::string>& args, ReproduceRequest* request) {
+  CLI::App app;
+  app.add_flag("--reduced", request->reduced);
+  app.add_flag("--quiet", request->quiet);
+  app.add_option("--out", request->out_dir);
+  app.add_option("--report", request->report_path);
+  app.add_option("--workers", request->workers)->check(whole_number_in(1, kMaxWorkers));
+  return parse_command_line(app, args, "reproduce", reproduce_usage());
+}
+
 int reproduce_command(const std::vector<std::string>& args) {
   ReproduceRequest request;
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&]() -> const std::string& {
-      if (i + 1 >= args.size()) throw Error(ErrorCode::kConfig, "reproduce: " + a + " needs a value");
-      return args[++i];
-    };
-    if (a == "-h" || a == "--help") {
-      std::cout << reproduce_usage();
-      return 0;
-    } else if (a == "--reduced") {
-      request.reduced = true;
-    } else if (a == "--quiet") {
-      request.quiet = true;
-    } else if (a == "--out") {
-      request.out_dir = value();
-    } else if (a == "--report") {
-      request.report_path = value();
-    } else if (a == "--workers") {
-      const std::string& v = value();
-      char* end = nullptr;
-      const long n = std::strtol(v.c_str(), &end, 10);
-      if (end == v.c_str() || *end != '\0' || n < 1 || n > kMaxWorkers) {
-        throw Error(ErrorCode::kConfig,
-                    "reproduce: --workers '" + v + "': an integer in 1.." + std::to_string(kMaxWorkers) + " is allowed");
-      }
-      request.workers = static_cast<int>(n);
-    } else {
-      throw Error(ErrorCode::kConfig, "reproduce: unknown argument '" + a + "'\n" + reproduce_usage());
-    }
-  }
+  if (!parse_reproduce_args(args, &request)) return exit_code(ExitStatus::kOk);
   const ReproduceOutcome outcome = run_reproduce(request);
   if (!request.quiet) {
     std::printf("reproduce: %zu scenarios done, %zu failed; farm %.1f s, report %.1f s\n", outcome.done,
@@ -220,7 +206,7 @@ int reproduce_command(const std::vector<std::string>& args) {
     std::printf("table:   %s\nreport:  %s\nfigures: %s\n", outcome.table_path.c_str(), outcome.report_path.c_str(),
                 outcome.figures_dir.c_str());
   }
-  return outcome.failed > 0 ? 3 : 0;
+  return exit_code(outcome.failed > 0 ? ExitStatus::kScenariosFailed : ExitStatus::kOk);
 }
 
 }  // namespace phevsim

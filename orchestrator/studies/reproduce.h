@@ -33,8 +33,11 @@ std::string figures_dir_of(const std::string& report_path);
 // report script fails.
 ReproduceOutcome run_reproduce(const ReproduceRequest& request);
 
-// Exit status: 0 done, 3 some scenario failed (the report still written), 2 bad input
-// or a missing python3 / matplotlib, 4 the farm or the report could not run.
+// Exit status (plant/common/error.h): 0 done, 6 some scenario failed (the report still
+// written); throws Error: 2 a bad argument or a missing python3 / matplotlib, 5 the farm
+// or the report could not run.
 int reproduce_command(const std::vector<std::string>& args);
+// Parses the args after `phevsim reproduce` into `request`; false when --help was printed.
+bool parse_reproduce_args(const std::vector<std::string>& args, ReproduceRequest* request);
 
 }  // namespace phevsim

@@ -56,12 +56,14 @@ std::vector<std::string> split_csv(const std::string& line) {
   return cells;
 }
 
-// The message of the Error that `args` throw (empty when none is thrown).
-std::string error_of(const std::vector<std::string>& args) {
+// The message of the Error that `args` throw (empty when none is thrown): a bad command
+// line is a configuration error (exit status 2), a bad or unknown cycle bad input (3).
+std::string error_of(const std::vector<std::string>& args, ErrorCode code = ErrorCode::kConfig) {
   try {
     run(args);
   } catch (const Error& e) {
-    EXPECT_EQ(e.exit_status(), 2);
+    EXPECT_EQ(e.code(), code) << e.what();
+    EXPECT_EQ(e.exit_status(), static_cast<int>(code));
     return e.what();
   }
   ADD_FAILURE() << "no error thrown";
@@ -161,7 +163,7 @@ TEST(CycleCommand, StatsOfAUserFile) {
   EXPECT_EQ(row[8], "1");
 
   std::ofstream(file) << "time_s,speed_kmh\n0,0\n10,36\n10,30\n";
-  EXPECT_THAT(error_of({"stats", file}), HasSubstr(file + ":4:"));
+  EXPECT_THAT(error_of({"stats", file}, ErrorCode::kInput), HasSubstr(file + ":4:"));
   std::filesystem::remove_all(pattern);
 }
 
@@ -177,14 +179,14 @@ TEST(CycleCommand, Help) {
 }
 
 TEST(CycleCommand, BadCommandLines) {
-  const std::string unknown = error_of({"stats", "wltc_class9"});
+  const std::string unknown = error_of({"stats", "wltc_class9"}, ErrorCode::kInput);
   for (const auto& name : library_cycle_names()) EXPECT_THAT(unknown, HasSubstr(name));
   EXPECT_THAT(error_of({}), HasSubstr("--help"));
   EXPECT_THAT(error_of({"plot"}), HasSubstr("plot"));
   EXPECT_THAT(error_of({"stats"}), HasSubstr("no cycle"));
   EXPECT_THAT(error_of({"stats", "--tsv", "udds"}), HasSubstr("--tsv"));
   EXPECT_THAT(error_of({"list", "extra"}), HasSubstr("extra"));
-  EXPECT_THAT(error_of({"stats", "no/such/file.csv"}), HasSubstr("no/such/file.csv"));
+  EXPECT_THAT(error_of({"stats", "no/such/file.csv"}, ErrorCode::kInput), HasSubstr("no/such/file.csv"));
 }
 
 }  // namespace

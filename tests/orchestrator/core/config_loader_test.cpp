@@ -49,11 +49,14 @@ class BadInput : public ::testing::Test {
     EXPECT_TRUE(std::regex_search(text, re)) << pattern;
     return std::regex_replace(text, re, by, std::regex_constants::format_first_only);
   }
-  std::string load_error(const std::string& scenario_path) {
+  // The message of the error loading throws: a configuration error (exit status 2),
+  // or `code` (a bad or unknown cycle is bad input, 3).
+  std::string load_error(const std::string& scenario_path, ErrorCode code = ErrorCode::kConfig) {
     try {
       load_scenario(scenario_path);
     } catch (const Error& e) {
-      EXPECT_EQ(e.exit_status(), 2);
+      EXPECT_EQ(e.code(), code) << e.what();
+      EXPECT_EQ(e.exit_status(), static_cast<int>(code));
       return e.what();
     }
     ADD_FAILURE() << "no error for " << scenario_path;
@@ -132,15 +135,60 @@ TEST_F(BadInput, UnknownControllerListsTheValidOnes) {
 }
 
 TEST_F(BadInput, UnknownLibraryCycleListsTheValidOnes) {
-  const std::string msg = load_error(write(replace(scenario_text_, "wltc_class3b", "wltc_typo"), vehicle_text_));
+  const std::string msg =
+      load_error(write(replace(scenario_text_, "wltc_class3b", "wltc_typo"), vehicle_text_), ErrorCode::kInput);
   EXPECT_THAT(msg, HasSubstr("wltc_class3b"));
   EXPECT_THAT(msg, HasSubstr("wltc_typo"));
 }
 
 TEST_F(BadInput, BadCycleRowIsNamed) {
   dir_.write("c.csv", "time_s,speed_kmh\n0,0\n1,10\n1,12\n");
-  const std::string msg = load_error(write(replace(scenario_text_, "library: \"wltc_class3b\"", "file: \"c.csv\""), vehicle_text_));
+  const std::string msg = load_error(
+      write(replace(scenario_text_, "library: \"wltc_class3b\"", "file: \"c.csv\""), vehicle_text_), ErrorCode::kInput);
   EXPECT_THAT(msg, HasSubstr("c.csv:4"));
+}
+
+TEST_F(BadInput, AMisspelledFieldGetsTheNearestFieldSuggested) {
+  EXPECT_THAT(load_error(write(scenario_text_ + "payload_kgs: 80\n", vehicle_text_)),
+              HasSubstr("no field named \"payload_kgs\". (did you mean 'payload_kg'?)"));
+  EXPECT_THAT(load_error(write(replace(scenario_text_, "initial_soc_pct", "inital_soc_pct"), vehicle_text_)),
+              HasSubstr("(did you mean 'initial_soc_pct'?)"));
+  // Inside a nested message of the vehicle file: the fields of that message.
+  EXPECT_THAT(load_error(write(scenario_text_, replace(vehicle_text_, "mass_kg:", "mass_kgg:"))),
+              HasSubstr("(did you mean 'mass_kg'?)"));
+  // A word far from every field is not a typo: no guess.
+  const std::string far = load_error(write(scenario_text_ + "colour_of_the_car: 1\n", vehicle_text_));
+  EXPECT_THAT(far, HasSubstr("colour_of_the_car"));
+  EXPECT_THAT(far, ::testing::Not(HasSubstr("did you mean")));
+}
+
+TEST(NearestFieldName, IsTheFieldWithFewestEditsWithinATyposReach) {
+  const auto& d = *config::ScenarioSpec::descriptor();
+  EXPECT_EQ(nearest_field_name(d, "payload_kgs"), "payload_kg");
+  EXPECT_EQ(nearest_field_name(d, "initial_soh_pc"), "initial_soh_pct");
+  EXPECT_EQ(nearest_field_name(d, "step_n"), "step_ns");
+  EXPECT_EQ(nearest_field_name(d, "xyz"), "");
+}
+
+TEST_F(BadInput, AParameterBlockOfAControllerNotSelectedIsRejected) {
+  const std::string msg = load_error(write(
+      replace(scenario_text_, "controller \\{ name: \"cdcs\" \\}", "controller {\n  name: \"fuzzy_ml\"\n  ecms { }\n}"),
+      vehicle_text_));
+  EXPECT_THAT(msg, HasSubstr("s.pbtxt:7:"));
+  EXPECT_THAT(msg, HasSubstr("field 'controller.ecms'"));
+  EXPECT_THAT(msg, HasSubstr("the selected controller is 'fuzzy_ml'"));
+  // The block of the selected controller is its parameters.
+  EXPECT_NO_THROW(load_scenario(write(
+      replace(scenario_text_, "controller \\{ name: \"cdcs\" \\}", "controller { name: \"cdcs\" cdcs { sustain_soc_pct: 30 } }"),
+      vehicle_text_)));
+}
+
+TEST_F(BadInput, OutputDirectoryIsRelativeToTheScenarioFile) {
+  const std::string scenario = write(scenario_text_ + "output { directory: \"results/a\" }\n", vehicle_text_);
+  EXPECT_EQ(load_scenario(scenario).spec.output().directory(),
+            std::filesystem::absolute(dir_.file("results/a")).lexically_normal().string());
+  // Absent: "out", left to the command line (relative to the working directory).
+  EXPECT_EQ(load_scenario(write(scenario_text_, vehicle_text_)).spec.output().directory(), "out");
 }
 
 // The command line: status 2, message on stderr, and no output folder or file.

@@ -14,6 +14,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include "plant/common/error.h"
 #include "services/process.h"
 #include "services/shm_cleanup.h"
 #include "support/temp_dir.h"
@@ -229,7 +230,7 @@ TEST(Farm, AScenarioThatFailsIsMarkedWithItsReasonAndTheFarmGoesOn) {
   const std::string out = dir.file("out");
   Process p({PHEVSIM_BINARY, "farm", farm, "--out", out, "--quiet"}, dds_env());
   ASSERT_TRUE(p.wait(kFarmTimeout)) << p.err();
-  EXPECT_EQ(p.exit_status(), 3) << p.err();
+  EXPECT_EQ(p.exit_status(), exit_code(ExitStatus::kScenariosFailed)) << p.err();
   const auto rows = read_table(out + "/fail.csv");
   ASSERT_EQ(rows.size(), 3u);
   for (const auto& [label, row] : rows) {
