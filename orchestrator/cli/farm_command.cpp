@@ -84,7 +84,13 @@ int farm_command(const std::vector<std::string>& args) {
                 outcome.stepping_s, rate, outcome.wall_s);
     std::printf("table: %s\n", outcome.table_path.c_str());
   }
-  return exit_code(outcome.failed > 0 ? ExitStatus::kScenariosFailed : ExitStatus::kOk);
+  if (outcome.failed > 0) {
+    // Said even with --quiet: the exit status alone does not tell which.
+    std::fprintf(stderr, "phevsim: farm: %zu scenario%s failed; the reasons are in %s\n", outcome.failed,
+                 outcome.failed == 1 ? "" : "s", outcome.table_path.c_str());
+    return exit_code(ExitStatus::kScenariosFailed);
+  }
+  return exit_code(ExitStatus::kOk);
 }
 
 }  // namespace phevsim

@@ -35,7 +35,7 @@ const auto* const kShmClean = ::testing::AddGlobalTestEnvironment(new phevsim::t
 std::string scenario_text(double speed_kmh) {
   return "name: \"s\"\nvehicle_file: \"" + source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
          "\"\ncycle { constant_speed { speed_kmh: " + std::to_string(speed_kmh) +
-         " duration_s: 30 } }\ninitial_soc_pct: 60\ncontroller { name: \"cdcs\" }\n";
+         " duration_s: 120 } }\ninitial_soc_pct: 60\ncontroller { name: \"cdcs\" }\n";
 }
 constexpr double kFollowable_kmh = 60;
 constexpr double kBeyondTopSpeed_kmh = 230;
@@ -72,7 +72,7 @@ Outcome produce(ExitStatus status, const TempDir& dir) {
       const std::string farm =
           dir.write("farm.pbtxt", "name: \"f\"\nbase { name: \"b\" vehicle_file: \"" +
                                       source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
-                                      "\" cycle { constant_speed { speed_kmh: 60 duration_s: 30 } } initial_soc_pct: 60 "
+                                      "\" cycle { constant_speed { speed_kmh: 60 duration_s: 120 } } initial_soc_pct: 60 "
                                       "controller { name: \"cdcs\" } }\n"
                                       "sweep { field: \"cycle.constant_speed.speed_kmh\" values: [\"60\", \"230\"] }\n");
       return run({"farm", farm, "--out", dir.file("farm_out"), "--quiet", "--workers", "1", "--no-files"});
