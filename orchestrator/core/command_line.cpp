@@ -34,12 +34,15 @@ bool parse_command_line(CLI::App& app, const std::vector<std::string>& args, con
   app.set_help_flag();
   app.allow_extras();
   std::vector<std::string> reversed(args.rbegin(), args.rend());  // CLI11 takes the words last first
+  std::string parse_error;
   try {
     app.parse(reversed);
   } catch (const CLI::ParseError& e) {
-    throw Error(ErrorCode::kConfig, command + ": " + e.what() + see_help(command));
+    parse_error = e.what();
   }
+  // An unknown word first: it is often why something else seems missing.
   const std::vector<std::string> extras = app.remaining();
+  if (extras.empty() && !parse_error.empty()) throw Error(ErrorCode::kConfig, command + ": " + parse_error + see_help(command));
   if (!extras.empty()) {
     const std::string& first = extras.front();
     if (first.size() > 1 && first[0] == '-') {
