@@ -274,6 +274,17 @@ void validate_config(const std::string& where, const std::string& base_dir, pb::
   absolutize_files(message, base_dir);
 }
 
+void drop_unselected_controller_blocks(config::ControllerSpec* controller) {
+  const pb::Descriptor* d = controller->GetDescriptor();
+  const pb::Reflection* r = controller->GetReflection();
+  for (int i = 0; i < d->field_count(); ++i) {
+    const pb::FieldDescriptor* f = d->field(i);
+    if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE && f->name() != controller->name()) {
+      r->ClearField(controller, f);
+    }
+  }
+}
+
 LoadedScenario load_scenario(const std::string& path) {
   config::ScenarioSpec spec;
   pb::TextFormat::ParseInfoTree tree;

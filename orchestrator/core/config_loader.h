@@ -51,6 +51,11 @@ LoadedScenario load_scenario(const std::string& path);
 // field absolute); `where` names it in errors.
 LoadedScenario load_scenario_spec(config::ScenarioSpec spec, const std::string& where);
 
+// Clears the parameter blocks of controllers other than the one named: a scenario
+// written out (a farm's scenario.pbtxt) then loads again with load_scenario, which
+// rejects such blocks.
+void drop_unselected_controller_blocks(config::ControllerSpec* controller);
+
 // The cycle a CycleSpec names (library, file relative to `base_dir`, constant speed).
 DriveCycle resolve_cycle(const config::CycleSpec& spec, const std::string& base_dir);
 

@@ -197,8 +197,10 @@ FarmOutcome run_farm_request(const FarmRequest& request) {
     const std::string dir = scenario_dir(out_dir, s);
     if (request.write_files) {
       make_directories(dir);
+      config::ScenarioSpec alone = s.spec;  // loads again with `phevsim run`
+      drop_unselected_controller_blocks(alone.mutable_controller());
       std::string text;
-      pb::TextFormat::PrintToString(s.spec, &text);
+      pb::TextFormat::PrintToString(alone, &text);
       write_file_atomically(join_path(dir, "scenario.pbtxt"), text);
     }
     // The DDS key: short and unique in the farm.

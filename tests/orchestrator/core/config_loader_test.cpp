@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <regex>
 
+#include <google/protobuf/text_format.h>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -181,6 +182,24 @@ TEST_F(BadInput, AParameterBlockOfAControllerNotSelectedIsRejected) {
   EXPECT_NO_THROW(load_scenario(write(
       replace(scenario_text_, "controller \\{ name: \"cdcs\" \\}", "controller { name: \"cdcs\" cdcs { sustain_soc_pct: 30 } }"),
       vehicle_text_)));
+}
+
+// A loaded scenario written out (a farm's scenario.pbtxt) loads again once the blocks
+// the loader completed for every controller (charge-sustaining targets) are dropped.
+TEST_F(BadInput, ALoadedScenarioWrittenOutLoadsAgain) {
+  const LoadedScenario loaded =
+      load_scenario(write(scenario_text_ + "charge_sustaining_test: true\n", vehicle_text_));
+  config::ScenarioSpec spec = loaded.spec;
+  ASSERT_TRUE(spec.controller().has_ecms()) << "the loader sets every controller's target";
+  std::string text;
+  google::protobuf::TextFormat::PrintToString(spec, &text);
+  EXPECT_THAT(load_error(dir_.write("again.pbtxt", text)), HasSubstr("the selected controller is 'cdcs'"));
+  drop_unselected_controller_blocks(spec.mutable_controller());
+  EXPECT_TRUE(spec.controller().has_cdcs());
+  EXPECT_FALSE(spec.controller().has_ecms());
+  google::protobuf::TextFormat::PrintToString(spec, &text);
+  EXPECT_EQ(load_scenario(dir_.write("again.pbtxt", text)).spec.controller().cdcs().sustain_soc_pct(),
+            loaded.spec.controller().cdcs().sustain_soc_pct());
 }
 
 TEST_F(BadInput, OutputDirectoryIsRelativeToTheScenarioFile) {

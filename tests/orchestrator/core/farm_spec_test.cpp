@@ -24,11 +24,14 @@ Farm load(const TempDir& dir, const std::string& body) {
   return load_farm(dir.write("farm.pbtxt", "name: \"f\"\n" + base_block() + body));
 }
 
-std::string error_of(const TempDir& dir, const std::string& body) {
+// A bad farm is a configuration error (exit status 2); a broken cycle file it names is
+// bad input (3).
+std::string error_of(const TempDir& dir, const std::string& body, ErrorCode code = ErrorCode::kConfig) {
   try {
     load(dir, body);
   } catch (const Error& e) {
-    EXPECT_EQ(e.exit_status(), 2) << e.what();
+    EXPECT_EQ(e.code(), code) << e.what();
+    EXPECT_EQ(e.exit_status(), static_cast<int>(code)) << e.what();
     return e.what();
   }
   ADD_FAILURE() << "no error for: " << body;
@@ -99,7 +102,8 @@ TEST(FarmSpec, BadFarmsAreRejectedNamingTheFieldBeforeAnythingRuns) {
   EXPECT_THAT(error_of(dir, "sweep { field: \"cycle.file\" values: [\"missing.csv\"] }\n"),
               AllOf(HasSubstr("cycle.file"), HasSubstr("not found")));
   dir.write("broken.csv", "time_s,speed_kmh\n0,0\n1,abc\n");
-  EXPECT_THAT(error_of(dir, "sweep { field: \"cycle.file\" values: [\"broken.csv\"] }\n"), HasSubstr("broken.csv"));
+  EXPECT_THAT(error_of(dir, "sweep { field: \"cycle.file\" values: [\"broken.csv\"] }\n", ErrorCode::kInput),
+              HasSubstr("broken.csv"));
   EXPECT_THAT(error_of(dir, "sweep { field: \"controller.name\" values: [\"magic\"] }\n"), HasSubstr("unknown controller"));
   EXPECT_THAT(error_of(dir, "sweep { field: \"initial_soc_pct\" values: [\"50\"] with { field: \"payload_kg\" values: [\"1\", \"2\"] } }\n"),
               HasSubstr("need as many"));
