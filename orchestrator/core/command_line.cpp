@@ -42,7 +42,8 @@ bool parse_command_line(CLI::App& app, const std::vector<std::string>& args, con
   }
   // An unknown word first: it is often why something else seems missing.
   const std::vector<std::string> extras = app.remaining();
-  if (extras.empty() && !parse_error.empty()) throw Error(ErrorCode::kConfig, command + ": " + parse_error + see_help(command));
+  if (extras.empty() && !parse_error.empty())
+    throw Error(ErrorCode::kConfig, command + ": " + parse_error + see_help(command));
   if (!extras.empty()) {
     const std::string& first = extras.front();
     if (first.size() > 1 && first[0] == '-') {

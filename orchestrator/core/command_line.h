@@ -3,11 +3,10 @@
 // and what is allowed, and -h / --help printing the command's own usage text.
 #pragma once
 
+#include <CLI/CLI.hpp>
 #include <cstdint>
 #include <string>
 #include <vector>
-
-#include <CLI/CLI.hpp>
 
 namespace phevsim {
 

@@ -1,13 +1,13 @@
 // Command lines are parsed by CLI11 (orchestrator/core/command_line.h): an unknown
 // option, a bad value or a missing argument is an Error(kConfig) naming the command,
 // the option and what is allowed; --help prints the command's usage and stops.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <iostream>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "controller/energy_manager.h"
 #include "orchestrator/cli/controllers_command.h"
@@ -91,7 +91,8 @@ TEST(CommandLine, MissingAndExtraArgumentsAreErrors) {
 }
 
 TEST(CommandLine, ABadValueSaysWhatIsAllowed) {
-  EXPECT_THAT(farm_error({"f.pbtxt", "--workers", "many"}), HasSubstr("--workers: 'many' is not a whole number in 0 ... 64"));
+  EXPECT_THAT(farm_error({"f.pbtxt", "--workers", "many"}),
+              HasSubstr("--workers: 'many' is not a whole number in 0 ... 64"));
   EXPECT_THAT(farm_error({"f.pbtxt", "--workers", "65"}), HasSubstr("0 ... 64"));
   EXPECT_THAT(farm_error({"f.pbtxt", "--lanes", "0"}), HasSubstr("--lanes"));
   EXPECT_THAT(farm_error({"f.pbtxt", "--resume", "--fresh"}), HasSubstr("--fresh"));

@@ -1,6 +1,9 @@
 // Every exit status of `phevsim` has one meaning (plant/common/error.h): each one in
 // the table is produced by a real command, and the table of docs/user-guide.md and of
 // `phevsim --help` is the program's.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -9,23 +12,20 @@
 #include <string>
 #include <vector>
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include "plant/common/error.h"
 #include "services/process.h"
 #include "support/temp_dir.h"
 
 namespace phevsim {
 namespace {
-using ::testing::HasSubstr;
-using phevsim::testing::Process;
-using phevsim::testing::TempDir;
 using phevsim::testing::dds_env;
+using phevsim::testing::Process;
 using phevsim::testing::read_text;
 using phevsim::testing::source_path;
+using phevsim::testing::TempDir;
 using phevsim::testing::test_domain;
 using std::chrono::milliseconds;
+using ::testing::HasSubstr;
 
 constexpr milliseconds kTimeout{240000};
 
@@ -57,9 +57,12 @@ Outcome run(const std::vector<std::string>& args, bool with_stdout = false) {
 // The command that produces each status.
 Outcome produce(ExitStatus status, const TempDir& dir) {
   switch (status) {
-    case ExitStatus::kOk: return run({"controllers"});
-    case ExitStatus::kConfig: return run({"run", dir.write("ok.pbtxt", scenario_text(kFollowable_kmh)), "--bogus"});
-    case ExitStatus::kInput: return run({"cycle", "stats", dir.write("bad.csv", "time_s,speed_kmh\n0,0\n2,10\n1,5\n")});
+    case ExitStatus::kOk:
+      return run({"controllers"});
+    case ExitStatus::kConfig:
+      return run({"run", dir.write("ok.pbtxt", scenario_text(kFollowable_kmh)), "--bogus"});
+    case ExitStatus::kInput:
+      return run({"cycle", "stats", dir.write("bad.csv", "time_s,speed_kmh\n0,0\n2,10\n1,5\n")});
     case ExitStatus::kIo: {
       const std::string file = dir.write("plain_file", "not a folder\n");
       return run({"run", "--in-process", "--quiet", dir.write("ok.pbtxt", scenario_text(kFollowable_kmh)), "--out",
@@ -69,12 +72,12 @@ Outcome produce(ExitStatus status, const TempDir& dir) {
       return run({"run", "--in-process", "--quiet", dir.write("fast.pbtxt", scenario_text(kBeyondTopSpeed_kmh)),
                   "--out", dir.file("fast_out")});
     case ExitStatus::kScenariosFailed: {
-      const std::string farm =
-          dir.write("farm.pbtxt", "name: \"f\"\nbase { name: \"b\" vehicle_file: \"" +
-                                      source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
-                                      "\" cycle { constant_speed { speed_kmh: 60 duration_s: 120 } } initial_soc_pct: 60 "
-                                      "controller { name: \"cdcs\" } }\n"
-                                      "sweep { field: \"cycle.constant_speed.speed_kmh\" values: [\"60\", \"230\"] }\n");
+      const std::string farm = dir.write(
+          "farm.pbtxt", "name: \"f\"\nbase { name: \"b\" vehicle_file: \"" +
+                            source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
+                            "\" cycle { constant_speed { speed_kmh: 60 duration_s: 120 } } initial_soc_pct: 60 "
+                            "controller { name: \"cdcs\" } }\n"
+                            "sweep { field: \"cycle.constant_speed.speed_kmh\" values: [\"60\", \"230\"] }\n");
       return run({"farm", farm, "--out", dir.file("farm_out"), "--quiet", "--workers", "1", "--no-files"});
     }
     case ExitStatus::kNothingSeen:

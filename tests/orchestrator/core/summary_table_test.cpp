@@ -1,12 +1,12 @@
 // The printed summary table: one value per label, counts as integers.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "orchestrator/core/summary.h"
 
