@@ -12,7 +12,9 @@
 #include "controller/soc_predictor.h"
 #include "controller/training/soc_predictor_training.h"
 #include "orchestrator/core/command_line.h"
+#include "orchestrator/core/config_loader.h"
 #include "orchestrator/studies/predictor_dataset.h"
+#include "orchestrator/studies/predictor_evaluate.h"
 #include "plant/common/files.h"
 #include "orchestrator/core/summary.h"
 #include "plant/common/data_root.h"
@@ -256,11 +258,55 @@ int train_command(const std::vector<std::string>& args) {
   return 0;
 }
 
+// `predictor evaluate CYCLE [options]`: the conditions as a scenario in memory.
+bool parse_evaluate_args(const std::vector<std::string>& args, PredictorEvaluationRequest* out) {
+  CLI::App app;
+  std::string cycle;
+  std::string vehicle = join_path(data_root(), "plant/data/vehicles/outlander_phev_20kwh.pbtxt");
+  uint32_t repeat = 1;
+  double soc_pct = 90, soh_pct = 100, ambient_C = 25, auxiliary_W = 0;
+  app.add_option("cycle", cycle)->required();
+  app.add_option("--repeat", repeat)->check(whole_number_in(1, 100));
+  app.add_option("--soc", soc_pct);
+  app.add_option("--soh", soh_pct);
+  app.add_option("--ambient-C", ambient_C);
+  app.add_option("--auxiliary-W", auxiliary_W);
+  app.add_option("--vehicle", vehicle);
+  app.add_option("--model", out->model_path);
+  app.add_option("--every", out->sample_every_s)->check(positive_number_of("seconds"));
+  if (!parse_command_line(app, args, "predictor evaluate", predictor_usage())) return false;
+  config::ScenarioSpec& s = out->scenario;
+  s.set_name("predictor_evaluate");
+  s.set_vehicle_file(vehicle);
+  if (names_cycle_file(cycle)) {
+    s.mutable_cycle()->set_file(cycle);
+  } else {
+    s.mutable_cycle()->set_library(cycle);
+  }
+  s.mutable_cycle()->set_repeat(repeat);
+  s.set_initial_soc_pct(soc_pct);
+  s.set_initial_soh_pct(soh_pct);
+  s.set_ambient_temperature_c(ambient_C);
+  s.set_auxiliary_load_w(auxiliary_W);
+  s.mutable_controller()->set_name("ev");
+  // Ranges and files checked as a scenario file's are (paths against the working folder).
+  validate_config("predictor evaluate", ".", &s);
+  return true;
+}
+
+int evaluate_command(const std::vector<std::string>& args) {
+  PredictorEvaluationRequest request;
+  if (!parse_evaluate_args(args, &request)) return exit_code(ExitStatus::kOk);
+  std::cout << predictor_evaluation_table(evaluate_predictor(request));
+  return exit_code(ExitStatus::kOk);
+}
+
 }  // namespace
 
 std::string predictor_usage() {
   return "usage: phevsim predictor dataset --out FILE.csv [options]\n"
          "       phevsim predictor train --data FILE.csv --out MODEL.pt --report DIR [options]\n"
+         "       phevsim predictor evaluate CYCLE [options]\n"
          "\n"
          "The EV-mode SOC forecaster (docs/predictor.md).\n"
          "\n"
@@ -283,6 +329,18 @@ std::string predictor_usage() {
          "  --hidden 64,64        hidden layer widths (default 64,64)\n"
          "  --activation NAME     tanh (default) or relu\n"
          "\n"
+         "evaluate: drives CYCLE (a library name or a CSV file) in EV mode with the plant and\n"
+         "compares the forecast of the end SOC made every --every seconds along the way with\n"
+         "the SOC the plant reached (the route cut where the battery reached its floor).\n"
+         "  --repeat N            the cycle N times (default 1)\n"
+         "  --soc PCT             initial SOC (default 90)\n"
+         "  --soh PCT             initial state of health (default 100)\n"
+         "  --ambient-C C         ambient and battery temperature (default 25)\n"
+         "  --auxiliary-W W       auxiliary load on top of the vehicle's (default 0)\n"
+         "  --vehicle FILE        vehicle file (default the 20 kWh car)\n"
+         "  --model FILE          forecaster model (default the shipped one)\n"
+         "  --every S             seconds between forecasts (default 60)\n"
+         "\n"
          "\n" +
          exit_status_lines({ExitStatus::kOk, ExitStatus::kConfig, ExitStatus::kInput, ExitStatus::kIo});
 }
@@ -295,8 +353,9 @@ int run_predictor_command(const std::vector<std::string>& args) {
   const std::vector<std::string> rest(args.begin() + 1, args.end());
   if (args[0] == "dataset") return dataset_command(rest);
   if (args[0] == "train") return train_command(rest);
-  throw Error(ErrorCode::kConfig,
-              "predictor: unknown command '" + args[0] + "' (allowed: dataset, train); see 'phevsim predictor --help'");
+  if (args[0] == "evaluate") return evaluate_command(rest);
+  throw Error(ErrorCode::kConfig, "predictor: unknown command '" + args[0] +
+                                      "' (allowed: dataset, train, evaluate); see 'phevsim predictor --help'");
 }
 
 }  // namespace phevsim

@@ -10,6 +10,7 @@
 #include "controller/dp_manager.h"
 #include "controller/energy_manager.h"
 #include "orchestrator/core/config_loader.h"
+#include "orchestrator/core/command_line.h"
 #include "plant/common/files.h"
 #include "orchestrator/core/runner.h"
 #include "orchestrator/core/summary.h"
@@ -331,7 +332,7 @@ std::string rank_csv(const std::vector<RankRow>& rows) {
   return os.str();
 }
 
-const char* rank_usage() {
+std::string rank_usage() {
   return "usage: phevsim rank [CYCLE...] [--scenario FILE] [--vehicle FILE] [--soc PCT] [--repeat N[,N...]]\n"
          "                    [--final-soc PCT] [--no-same-soc] [--out FILE.csv]\n"
          "\n"
@@ -366,7 +367,10 @@ const char* rank_usage() {
          "A controller that fails is reported in its row and the ranking goes on. DP that cannot\n"
          "reach the target, or whose replay misses its terminal SOC by more than 0.3 points\n"
          "(below it, or above both it and its model's prediction), stops the ranking with an\n"
-         "error (exit status 4): the optimum would not be a valid yardstick.\n";
+         "error (a failed run): the optimum would not be a valid yardstick.\n"
+         "\n" +
+         exit_status_lines({ExitStatus::kOk, ExitStatus::kConfig, ExitStatus::kInput, ExitStatus::kIo,
+                            ExitStatus::kRunFailed});
 }
 
 namespace {
@@ -401,39 +405,30 @@ std::vector<uint32_t> parse_repeats(const std::string& v) {
 
 RankRequest parse_rank_args(const std::vector<std::string>& args, std::string* out_csv, bool* help) {
   RankRequest request;
-  *help = false;
   out_csv->clear();
-  for (size_t i = 0; i < args.size(); ++i) {
-    const std::string& a = args[i];
-    auto value = [&](const char* what) {
-      if (i + 1 >= args.size()) throw Error(ErrorCode::kConfig, std::string("rank: ") + a + " needs " + what);
-      return args[++i];
-    };
-    if (a == "-h" || a == "--help") {
-      *help = true;
-      return request;
-    } else if (a == "--scenario") {
-      request.scenario_path = value("a scenario file");
-    } else if (a == "--vehicle") {
-      request.vehicle_path = value("a vehicle file");
-    } else if (a == "--soc") {
-      request.initial_soc_pct = parse_percent(a, value("a percentage"));
-      request.has_initial_soc = true;
-    } else if (a == "--final-soc") {
-      request.final_soc_pct = parse_percent(a, value("a percentage"));
-      request.has_final_soc = true;
-    } else if (a == "--repeat") {
-      request.repeats = parse_repeats(value("a count or a comma-separated list of counts"));
-    } else if (a == "--out") {
-      *out_csv = value("a CSV file");
-    } else if (a == "--no-same-soc") {
-      request.same_final_soc_dp = false;
-    } else if (!a.empty() && a[0] == '-') {
-      throw Error(ErrorCode::kConfig, "rank: unknown option '" + a + "'\n" + rank_usage());
-    } else {
-      request.cycles.push_back(a);
-    }
+  CLI::App app;
+  std::string soc, final_soc, repeats;
+  app.add_option("cycles", request.cycles);
+  app.add_option("--scenario", request.scenario_path);
+  app.add_option("--vehicle", request.vehicle_path);
+  app.add_option("--soc", soc);
+  app.add_option("--final-soc", final_soc);
+  app.add_option("--repeat", repeats);
+  app.add_option("--out", *out_csv);
+  bool no_same_soc = false;
+  app.add_flag("--no-same-soc", no_same_soc);
+  *help = !parse_command_line(app, args, "rank", rank_usage());
+  if (*help) return request;
+  if (!soc.empty()) {
+    request.initial_soc_pct = parse_percent("--soc", soc);
+    request.has_initial_soc = true;
   }
+  if (!final_soc.empty()) {
+    request.final_soc_pct = parse_percent("--final-soc", final_soc);
+    request.has_final_soc = true;
+  }
+  if (!repeats.empty()) request.repeats = parse_repeats(repeats);
+  request.same_final_soc_dp = !no_same_soc;
   if (request.cycles.empty() && request.scenario_path.empty()) {
     throw Error(ErrorCode::kConfig, std::string("rank: no cycle given (and no --scenario)\n") + rank_usage());
   }

@@ -78,6 +78,6 @@ std::string rank_csv(const std::vector<RankRow>& rows);
 
 // The command line after `phevsim rank`; returns the exit status.
 int rank_command(const std::vector<std::string>& args);
-const char* rank_usage();
+std::string rank_usage();
 
 }  // namespace phevsim
