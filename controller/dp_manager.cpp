@@ -11,7 +11,8 @@ namespace {
 constexpr double kPercent = 100.0;
 }  // namespace
 
-DpManager::DpManager(const DpManagerParams& params, const VehicleParams& vehicle) : params_(params), vehicle_(vehicle) {}
+DpManager::DpManager(const DpManagerParams& params, const VehicleParams& vehicle)
+    : params_(params), vehicle_(vehicle) {}
 
 void DpManager::set_initial_battery(const BatteryState& battery) {
   initial_ = battery;
@@ -24,8 +25,9 @@ double DpManager::terminal_min_soc_pct(double initial_soc_pct) const {
 
 void DpManager::reset(const TripInfo& trip) {
   if (trip.route == nullptr) {
-    throw Error(ErrorCode::kConfig, "controller 'dp' needs the route ahead (TripInfo::route): the optimum is "
-                                    "computed over a known cycle");
+    throw Error(ErrorCode::kConfig,
+                "controller 'dp' needs the route ahead (TripInfo::route): the optimum is "
+                "computed over a known cycle");
   }
   holding_ = false;
   // The same route from the same start: the (deterministic) solution stands.
@@ -34,8 +36,8 @@ void DpManager::reset(const TripInfo& trip) {
   trip_.reset();
   // Solved here, before step 0 (a solve takes seconds: never inside update()).
   solve(have_initial_ ? initial_
-                      : make_battery_state(vehicle_.battery, trip.initial_soc_pct,
-                                           trip.initial_battery_temperature_C, trip.initial_soh_pct));
+                      : make_battery_state(vehicle_.battery, trip.initial_soc_pct, trip.initial_battery_temperature_C,
+                                           trip.initial_soh_pct));
 }
 
 void DpManager::solve(const BatteryState& start) {

@@ -25,8 +25,8 @@ class DpSpec;
 
 struct DpManagerParams {
   DpOptions options;
-  double depletion_pct = 0;      // final >= initial - depletion (0: charge-sustaining)
-  bool has_final_soc = false;    // when true, final >= final_soc_pct instead
+  double depletion_pct = 0;    // final >= initial - depletion (0: charge-sustaining)
+  bool has_final_soc = false;  // when true, final >= final_soc_pct instead
   double final_soc_pct = 0;
 };
 

@@ -41,9 +41,7 @@ std::string format(const char* pattern, double a, double b = 0, double c = 0, do
 
 // ---------------------------------------------------------------- DP core
 
-std::size_t DpGrid::points() const {
-  return static_cast<std::size_t>(std::llround((x_max - x_min) / dx)) + 1;
-}
+std::size_t DpGrid::points() const { return static_cast<std::size_t>(std::llround((x_max - x_min) / dx)) + 1; }
 
 double DpSolution::value_at(std::size_t step, std::size_t memory, double x) const {
   const double tol = kBoundaryToleranceCells * grid.dx;
@@ -88,8 +86,8 @@ namespace {
 // evaluated controls at one state. The cost-to-go of each control is interpolated once
 // (it depends on the memory state only through the control's next memory state).
 // `togo` is scratch of s.controls values.
-void minimise_all(const DpModel& model, const DpSolution& s, std::size_t step, const double* cost,
-                  const double* next_x, double* togo, double* best, uint8_t* best_u, std::size_t stride) {
+void minimise_all(const DpModel& model, const DpSolution& s, std::size_t step, const double* cost, const double* next_x,
+                  double* togo, double* best, uint8_t* best_u, std::size_t stride) {
   for (std::size_t u = 0; u < s.controls; ++u) {
     togo[u] = cost[u] < kDpInfinity ? cost[u] + s.value_at(step + 1, model.next_memory(u), next_x[u]) : kDpInfinity;
   }
@@ -116,8 +114,8 @@ DpSolution solve_dp(const DpModel& model, const DpGrid& grid, double terminal_mi
     throw Error(ErrorCode::kConfig, "dp: the state grid needs dx > 0 and x_max > x_min");
   }
   if (model.controls() == 0 || model.controls() > kDpMaxControls) {
-    throw Error(ErrorCode::kConfig, "dp: " + std::to_string(model.controls()) + " controls; allowed 1.." +
-                                        std::to_string(kDpMaxControls));
+    throw Error(ErrorCode::kConfig,
+                "dp: " + std::to_string(model.controls()) + " controls; allowed 1.." + std::to_string(kDpMaxControls));
   }
   if (model.steps() == 0) throw Error(ErrorCode::kConfig, "dp: the problem has no steps");
   DpSolution s;
@@ -137,8 +135,8 @@ DpSolution solve_dp(const DpModel& model, const DpGrid& grid, double terminal_mi
   // Terminal set: x >= terminal_min_x (within the grid).
   const double terminal = std::max(terminal_min_x, grid.x_min);
   if (terminal > grid.x_max + tol) {
-    throw Error(ErrorCode::kRuntime, format("dp: the terminal state %.3f is above the grid (max %.3f)", terminal,
-                                            grid.x_max));
+    throw Error(ErrorCode::kRuntime,
+                format("dp: the terminal state %.3f is above the grid (max %.3f)", terminal, grid.x_max));
   }
   s.boundary_x[N] = std::min(terminal, grid.x_max);
   for (std::size_t d = 0; d < M; ++d) {
@@ -238,7 +236,8 @@ std::size_t dp_best_control(const DpModel& model, const DpSolution& solution, st
   std::size_t best = kDpNoControl;
   for (std::size_t u = 0; u < solution.controls; ++u) {
     if (!(cost[u] < kDpInfinity)) continue;
-    const double t = cost[u] + model.switch_cost(memory, u) + solution.value_at(step + 1, model.next_memory(u), next_x[u]);
+    const double t =
+        cost[u] + model.switch_cost(memory, u) + solution.value_at(step + 1, model.next_memory(u), next_x[u]);
     if (t < *total) {
       *total = t;
       best = u;
@@ -488,8 +487,10 @@ void VehicleDpModel::evaluate(std::size_t step, double soc_pct, double* cost, do
       for (int s = 0; s < n; ++s) {
         const double p_W = std::max(pw[s], -b.max_charge_W);
         const double disc = e * e - 4.0 * r * p_W;
-        if (disc <= 0) ok = false;
-        else current_sum_A += 2.0 * p_W / (e + std::sqrt(disc));
+        if (disc <= 0)
+          ok = false;
+        else
+          current_sum_A += 2.0 * p_W / (e + std::sqrt(disc));
       }
       if (!ok) continue;
     } else {
@@ -536,7 +537,8 @@ DpEstimate DpTrip::estimate(bool value_function_replay, std::vector<uint8_t>* co
                                           : solution.nearest_policy(k, d, x);
     if (!value_function_replay || u == kDpNoControl) {
       m.evaluate(k, x, cost.data(), next.data());
-      if (u == kDpNoControl || !std::isfinite(cost[u])) u = dp_best_control(m, solution, k, d, x, cost.data(), next.data(), &total);
+      if (u == kDpNoControl || !std::isfinite(cost[u]))
+        u = dp_best_control(m, solution, k, d, x, cost.data(), next.data(), &total);
     }
     if (u == kDpNoControl) {
       e.fuel_g = kDpInfinity;
@@ -567,7 +569,8 @@ std::vector<double> predicted_temperature_K(const DpTrip& trip, const VehiclePar
     temperature[k] = b.temperature_K;
     // Past the last control the model reached (an infeasible replay): the last power.
     const std::size_t u = k < controls.size() ? controls[k] : (controls.empty() ? 0 : controls.back());
-    for (int s = 0; s < m.substeps(k); ++s) battery_step(vehicle.battery, b, m.mean_power_W(k, u), vehicle.ambient_K, dt_s);
+    for (int s = 0; s < m.substeps(k); ++s)
+      battery_step(vehicle.battery, b, m.mean_power_W(k, u), vehicle.ambient_K, dt_s);
   }
   return temperature;
 }

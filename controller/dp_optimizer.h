@@ -107,9 +107,9 @@ std::size_t dp_best_control(const DpModel& model, const DpSolution& solution, st
 // ---------------------------------------------------------------- vehicle model
 
 struct DpOptions {
-  double soc_resolution_pct = 0.02;  // see DpSpec: 0.1 % smears the value function
-  double dp_step_s = 1.0;              // a whole multiple of the route's step
-  double engine_start_penalty_g = 0;   // on top of the engine's start fuel (always costed)
+  double soc_resolution_pct = 0.02;   // see DpSpec: 0.1 % smears the value function
+  double dp_step_s = 1.0;             // a whole multiple of the route's step
+  double engine_start_penalty_g = 0;  // on top of the engine's start fuel (always costed)
   int series_power_levels = 24;
   int parallel_torque_levels = 24;
   double nox_weight_g_fuel_per_g = 0;
@@ -174,7 +174,9 @@ class VehicleDpModel final : public DpModel {
   int substeps(std::size_t step) const { return step_substeps_[step]; }
   double plant_dt_s() const { return plant_dt_s_; }
   // Mean battery terminal power of a control over a DP step, W (auxiliaries included).
-  double mean_power_W(std::size_t step, std::size_t control) const { return data_[step * controls_ + control].mean_power_W; }
+  double mean_power_W(std::size_t step, std::size_t control) const {
+    return data_[step * controls_ + control].mean_power_W;
+  }
   // The battery temperature the model assumes at a DP step, K.
   double temperature_K(std::size_t step) const { return step_temperature_K_[step]; }
   // The SOC grid the battery window spans at the configured resolution.
@@ -192,8 +194,8 @@ class VehicleDpModel final : public DpModel {
   struct StepControl {
     double fuel_g = kDpInfinity;  // +infinity: infeasible whatever the SOC
     double nox_g = 0;
-    double mean_power_W = 0;      // battery terminal, mean over the plant steps
-    double power_spread_W2 = 0;   // sum of (P_s - mean)^2
+    double mean_power_W = 0;     // battery terminal, mean over the plant steps
+    double power_spread_W2 = 0;  // sum of (P_s - mean)^2
     double max_power_W = 0;
     double min_power_W = 0;
   };
@@ -207,23 +209,23 @@ class VehicleDpModel final : public DpModel {
   double capacity_As_ = 0;
   double faraday_efficiency_ = 1;
   double start_fuel_g_ = 0, start_cost_g_ = 0;
-  std::vector<StepControl> data_;           // [step * controls + control]
-  std::vector<int> step_substeps_;          // plant steps in each DP step (last may be short)
-  std::vector<double> ev_power_W_;          // EV terminal power per plant step (for regen at the limit)
-  std::vector<double> parallel_wot_Nm_;     // per DP step
+  std::vector<StepControl> data_;             // [step * controls + control]
+  std::vector<int> step_substeps_;            // plant steps in each DP step (last may be short)
+  std::vector<double> ev_power_W_;            // EV terminal power per plant step (for regen at the limit)
+  std::vector<double> parallel_wot_Nm_;       // per DP step
   std::vector<double> clutched_speed_radps_;  // per DP step, at the mean trace speed
-  std::vector<Command> series_commands_;    // per series level
-  DpGrid battery_grid_;                     // SOC grid of the battery tables below
-  std::vector<double> step_temperature_K_;  // per DP step
-  double temperature_min_K_ = 0;            // first temperature level of the tables
+  std::vector<Command> series_commands_;      // per series level
+  DpGrid battery_grid_;                       // SOC grid of the battery tables below
+  std::vector<double> step_temperature_K_;    // per DP step
+  double temperature_min_K_ = 0;              // first temperature level of the tables
   std::size_t temperature_levels_ = 1;
   std::vector<BatteryPoint> battery_table_;  // [level * points + soc point]
 };
 
 // A solved trip: the model, its solution, and what the model predicts from a start.
 struct DpEstimate {
-  double fuel_g = 0;          // including start fuel, excluding penalties and weights
-  double cost_g = 0;          // the DP objective from the start (J_0)
+  double fuel_g = 0;  // including start fuel, excluding penalties and weights
+  double cost_g = 0;  // the DP objective from the start (J_0)
   double final_soc_pct = 0;
   int engine_starts = 0;
 };
@@ -242,7 +244,8 @@ struct DpTrip {
 // The battery temperature at each DP step along the trip's solution (value-function
 // replay of the model) by the plant's own battery model (battery_step(): heat, cooling
 // to the vehicle's ambient), from `start`. K, trip.model->steps() values.
-std::vector<double> predicted_temperature_K(const DpTrip& trip, const VehicleParams& vehicle, const BatteryState& start);
+std::vector<double> predicted_temperature_K(const DpTrip& trip, const VehicleParams& vehicle,
+                                            const BatteryState& start);
 
 // Builds the model over `route` and solves it for a final SOC >= terminal_min_soc_pct;
 // then options.thermal_passes times again with the battery temperature predicted along

@@ -9,8 +9,8 @@
 #include "controller/fuzzy_ml.h"
 #include "controller/soc_predictor.h"
 #include "plant/common/error.h"
-#include "scenario.pb.h"
 #include "plant/common/units.h"
+#include "scenario.pb.h"
 
 namespace phevsim {
 namespace {
@@ -69,15 +69,19 @@ Command parallel_command(const VehicleParams& v, double wheel_speed_radps, doubl
 
 const std::vector<EnergyManagerInfo>& energy_managers() {
   static const std::vector<EnergyManagerInfo> registry = {
-      {"cdcs", "charge-depleting, then charge-sustaining: electric down to the sustain SOC, then the engine "
-               "holds it (the baseline)"},
+      {"cdcs",
+       "charge-depleting, then charge-sustaining: electric down to the sustain SOC, then the engine "
+       "holds it (the baseline)"},
       {"ev", "electric only: the engine never runs"},
-      {"ecms", "adaptive equivalent-consumption minimisation: each step the mode and engine point of least fuel "
-               "plus weighted electricity"},
-      {"fuzzy_ml", "the paper's manager: a neural forecaster of the EV-mode end SOC feeding a fuzzy mode "
-                   "selector"},
-      {"dp", "dynamic-programming optimum over the known cycle, solved before the run and replayed (a "
-             "reference, not causal)"},
+      {"ecms",
+       "adaptive equivalent-consumption minimisation: each step the mode and engine point of least fuel "
+       "plus weighted electricity"},
+      {"fuzzy_ml",
+       "the paper's manager: a neural forecaster of the EV-mode end SOC feeding a fuzzy mode "
+       "selector"},
+      {"dp",
+       "dynamic-programming optimum over the known cycle, solved before the run and replayed (a "
+       "reference, not causal)"},
   };
   return registry;
 }

@@ -254,8 +254,8 @@ SplitChoice PowerSplit::choose(const Measurement& m, Mode mode, const Equivalenc
   for (const Mode other : {Mode::kParallel, Mode::kSeries, Mode::kEngine}) {
     if (other == mode) continue;
     const SplitChoice c = choose_in_mode(m, other, cost, charge_cap_W);
-    const bool better = best.found ? c.found && c.cost_gps < best.cost_gps
-                                   : c.found || c.shortfall_N < best.shortfall_N;
+    const bool better =
+        best.found ? c.found && c.cost_gps < best.cost_gps : c.found || c.shortfall_N < best.shortfall_N;
     if (better) best = c;
   }
   return best;

@@ -125,7 +125,7 @@ class PowerSplit {
   double battery_power_W(const Measurement& m, const Command& c) const;
 
   const VehicleParams& vehicle_;
-  Table1D efficient_torque_Nm_;            // over engine speed rad/s
+  Table1D efficient_torque_Nm_;             // over engine speed rad/s
   std::vector<Command> series_candidates_;  // speed and torque fixed at construction
   std::vector<double> parallel_fractions_;  // of WOT at the clutched speed
 };

@@ -3,13 +3,12 @@
 #include "controller/soc_predictor.h"
 
 #include <sys/stat.h>
+#include <torch/torch.h>
 
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
-
-#include <torch/torch.h>
 
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
@@ -26,8 +25,8 @@ constexpr double kNsPerS = 1e9;
 // max(1 SOC point, |value|): both run in double, so only summation order differs.
 constexpr double kForwardRelativeTolerance = 1e-5;
 // Layout of the "format" tensor of a model file.
-constexpr int kFormatVersion = 0, kFormatFeatures = 1, kFormatLayers = 2, kFormatActivation = 3,
-              kFormatResidual = 4, kFormatFields = 5;
+constexpr int kFormatVersion = 0, kFormatFeatures = 1, kFormatLayers = 2, kFormatActivation = 3, kFormatResidual = 4,
+              kFormatFields = 5;
 constexpr int64_t kActivationRelu = 0, kActivationTanh = 1;
 
 bool standing(double speed_mps) { return speed_mps < kStandingSpeedMps; }
@@ -66,13 +65,22 @@ PredictorInput predictor_input(const RouteFeatures& r, const StateFeatures& s) {
 }
 
 const std::array<const char*, kPredictorFeatureCount>& predictor_feature_names() {
-  static const std::array<const char*, kPredictorFeatureCount> names = {
-      "distance_m",          "duration_s",          "mean_speed_mps",
-      "max_speed_mps",       "stops",               "stop_time_s",
-      "positive_kinetic_energy_m_per_s2",           "rms_acceleration_mps2",
-      "elevation_gain_m",    "elevation_loss_m",    "soc_pct",
-      "soh_pct",             "battery_temperature_C", "ambient_temperature_C",
-      "payload_kg",          "auxiliary_load_W"};
+  static const std::array<const char*, kPredictorFeatureCount> names = {"distance_m",
+                                                                        "duration_s",
+                                                                        "mean_speed_mps",
+                                                                        "max_speed_mps",
+                                                                        "stops",
+                                                                        "stop_time_s",
+                                                                        "positive_kinetic_energy_m_per_s2",
+                                                                        "rms_acceleration_mps2",
+                                                                        "elevation_gain_m",
+                                                                        "elevation_loss_m",
+                                                                        "soc_pct",
+                                                                        "soh_pct",
+                                                                        "battery_temperature_C",
+                                                                        "ambient_temperature_C",
+                                                                        "payload_kg",
+                                                                        "auxiliary_load_W"};
   return names;
 }
 
@@ -195,8 +203,10 @@ SocPredictor SocPredictor::load(const std::string& path) {
     struct stat info {};
     std::ifstream probe(path, std::ios::binary);
     if (::stat(path.c_str(), &info) != 0 || !S_ISREG(info.st_mode) || !probe) {
-      throw Error(ErrorCode::kInput, what + "cannot open it (missing or unreadable); train one with "
-                                            "`phevsim predictor train` or use " + kDefaultSocPredictorPath);
+      throw Error(ErrorCode::kInput, what +
+                                         "cannot open it (missing or unreadable); train one with "
+                                         "`phevsim predictor train` or use " +
+                                         kDefaultSocPredictorPath);
     }
   }
   SocPredictor p;
@@ -216,18 +226,17 @@ SocPredictor SocPredictor::load(const std::string& path) {
     format = format.to(torch::kInt64).contiguous();
     if (format.dim() != 1 || format.numel() != kFormatFields) {
       throw Error(ErrorCode::kInput, what + "its 'format' tensor has " + std::to_string(format.numel()) +
-                                            " values, expected " + std::to_string(kFormatFields));
+                                         " values, expected " + std::to_string(kFormatFields));
     }
     const auto f = format.accessor<int64_t, 1>();
     if (f[kFormatVersion] != kSocPredictorFormatVersion) {
       throw Error(ErrorCode::kInput, what + "format version " + std::to_string(f[kFormatVersion]) +
-                                            ", this program reads version " +
-                                            std::to_string(kSocPredictorFormatVersion) + " (retrain the model)");
+                                         ", this program reads version " + std::to_string(kSocPredictorFormatVersion) +
+                                         " (retrain the model)");
     }
     if (f[kFormatFeatures] != kPredictorFeatureCount) {
       throw Error(ErrorCode::kInput, what + "made for " + std::to_string(f[kFormatFeatures]) +
-                                            " input features, this program has " +
-                                            std::to_string(kPredictorFeatureCount));
+                                         " input features, this program has " + std::to_string(kPredictorFeatureCount));
     }
     const int64_t layers = f[kFormatLayers];
     activation = f[kFormatActivation];
@@ -257,8 +266,8 @@ SocPredictor SocPredictor::load(const std::string& path) {
 
   const auto expect_vector = [&](const torch::Tensor& t, int64_t n, const char* name) {
     if (t.dim() != 1 || t.size(0) != n) {
-      throw Error(ErrorCode::kInput, what + "tensor '" + name + "' has the wrong shape, expected [" +
-                                            std::to_string(n) + "]");
+      throw Error(ErrorCode::kInput,
+                  what + "tensor '" + name + "' has the wrong shape, expected [" + std::to_string(n) + "]");
     }
     if (!torch::isfinite(t).all().item<bool>()) {
       throw Error(ErrorCode::kInput, what + "tensor '" + name + "' holds a NaN or infinite value");
@@ -278,7 +287,7 @@ SocPredictor SocPredictor::load(const std::string& path) {
     const auto& w = weights[l];
     if (w.dim() != 2 || w.size(1) != width || w.size(0) < 1) {
       throw Error(ErrorCode::kInput, what + "tensor '" + name + ".weight' has the wrong shape (expected [N, " +
-                                            std::to_string(width) + "])");
+                                         std::to_string(width) + "])");
     }
     expect_vector(biases[l], w.size(0), (name + ".bias").c_str());
     if (!torch::isfinite(w).all().item<bool>()) {
@@ -327,8 +336,9 @@ SocPredictor SocPredictor::load(const std::string& path) {
   for (int i = 0; i < kPredictorFeatureCount; ++i) saved[i] = probe_input[i].item<double>();
   const double saved_pct = probe_output[0].item<double>();
   if (!close_soc(p.predict_end_soc_pct(saved), saved_pct)) {
-    throw Error(ErrorCode::kInput, what + "its prediction on the stored probe input differs from the one stored "
-                                          "at training (corrupt weights)");
+    throw Error(ErrorCode::kInput, what +
+                                       "its prediction on the stored probe input differs from the one stored "
+                                       "at training (corrupt weights)");
   }
   return p;
 }

@@ -20,7 +20,7 @@ namespace phevsim {
 struct RouteFeatures {
   double distance_m = 0;
   double duration_s = 0;
-  double mean_speed_mps = 0;   // distance / duration
+  double mean_speed_mps = 0;  // distance / duration
   double max_speed_mps = 0;
   double stops = 0;
   double stop_time_s = 0;
@@ -99,8 +99,8 @@ class SocPredictor {
     std::vector<double> bias;
   };
   std::vector<Layer> layers_;
-  bool tanh_activation_ = false;  // hidden layers: tanh, else ReLU
-  int residual_feature_ = -1;     // output is added to x[residual_feature_] when >= 0
+  bool tanh_activation_ = false;                     // hidden layers: tanh, else ReLU
+  int residual_feature_ = -1;                        // output is added to x[residual_feature_] when >= 0
   mutable std::vector<double> buffer_a_, buffer_b_;  // sized at load
 };
 

@@ -13,7 +13,7 @@ cmake --build "$BUILD_DIR" -j"$(nproc)"
 case "$job" in
   # over DDS: plant, controller and logger as child processes on this host
   main)  "$BUILD_DIR/orchestrator/phevsim" run orchestrator/data/scenarios/wltc_cdcs.pbtxt --out "$BUILD_DIR/out/wltc_cdcs" ;;
-  test)  ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)" ;;
+  test)  bash deploy/format.sh --check && ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)" ;;
   bench) "$BUILD_DIR/tests/phevsim_bench" && bash tests/bench/farm_scaling.sh "$(cd "$BUILD_DIR" && pwd)" ;;
   *) echo "usage: deploy/dev.sh [main|test|bench]" >&2; exit 2 ;;
 esac

@@ -12,8 +12,8 @@
 #include "plant/common/csv.h"
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
-#include "vehicle.pb.h"
 #include "plant/common/units.h"
+#include "vehicle.pb.h"
 
 namespace phevsim {
 namespace {
@@ -79,8 +79,8 @@ OperatingPoint evaluate(const BatteryParams& p, const BatteryState& s, double dt
   const double r_ohm_cell_ohm = p.cell_r_ohm_ohm(soc, temp_K) * s.resistance_factor;
   const double r_diff_cell_ohm = p.cell_r_diff_ohm(soc, temp_K) * s.resistance_factor;
   const double tau_s = p.cell_tau_diff_s(soc, temp_K);
-  op.r_add_ohm = p.connection_resistance_ohm;  // eq. 14: dU_add = -I R_add
-  op.r_ohm_pack_ohm = series_over_parallel * r_ohm_cell_ohm;  // eq. 15
+  op.r_add_ohm = p.connection_resistance_ohm;                                             // eq. 14: dU_add = -I R_add
+  op.r_ohm_pack_ohm = series_over_parallel * r_ohm_cell_ohm;                              // eq. 15
   op.r_ct_pack_ohm = series_over_parallel * p.charge_transfer_fraction * r_ohm_cell_ohm;  // eq. 16
   const double r_series_ohm = op.r_add_ohm + op.r_ohm_pack_ohm + op.r_ct_pack_ohm;
 
@@ -236,8 +236,8 @@ BatteryParams make_battery_params(const config::BatterySpec& spec, const std::st
   }
 
   const std::string cell_path = join_path(base_dir, spec.cell_table_file());
-  CellGrid g = read_cell_grid(cell_path, spec.cell_capacity_ah(), spec.charge_transfer_fraction(),
-                              spec.resistance_scale());
+  CellGrid g =
+      read_cell_grid(cell_path, spec.cell_capacity_ah(), spec.charge_transfer_fraction(), spec.resistance_scale());
   p.cell_ocv_V = Table2D(g.soc, g.temperature_K, std::move(g.ocv_V), cell_path.c_str());
   p.cell_r_ohm_ohm = Table2D(g.soc, g.temperature_K, std::move(g.r_ohm_ohm), cell_path.c_str());
   p.cell_r_diff_ohm = Table2D(g.soc, g.temperature_K, std::move(g.r_diff_ohm), cell_path.c_str());
@@ -289,14 +289,14 @@ BatteryState make_battery_state(const BatteryParams& p, double soc_pct, double t
     throw Error(ErrorCode::kConfig, "initial SOH " + std::to_string(soh_pct) + " %: allowed (0, 100]");
   }
   if (!(temperature_C > -units::kKelvinOffset)) {
-    throw Error(ErrorCode::kConfig, "initial battery temperature " + std::to_string(temperature_C) +
-                                        " degC is below absolute zero");
+    throw Error(ErrorCode::kConfig,
+                "initial battery temperature " + std::to_string(temperature_C) + " degC is below absolute zero");
   }
   BatteryState s;
   s.soc_frac = soc_pct / units::kPercentPerFraction;
   s.temperature_K = temperature_C + units::kKelvinOffset;
   const double soh_frac = soh_pct / units::kPercentPerFraction;
-  s.soh_capacity_frac = soh_frac;                                          // eq. 28
+  s.soh_capacity_frac = soh_frac;                                                  // eq. 28
   s.resistance_factor = 1.0 + (p.eol_resistance_factor - 1.0) * (1.0 - soh_frac);  // eq. 29 inverted
   return s;
 }
@@ -361,14 +361,14 @@ BatteryStepResult battery_step(const BatteryParams& p, BatteryState& s, double p
   out.chemical_power_W = op.ocv_eq_V * current_A * eta;
 
   // Heat terms, eqs. 20-26 (I > 0 discharging; delta U are drops, negative on discharge).
-  out.heat_add_W = current_A * current_A * op.r_add_ohm;           // eq. 20, -I * dU_add
-  out.heat_faraday_W = -current_A * op.ocv_eq_V * (1.0 - eta);     // eq. 21, >= 0 on charge, 0 on discharge
-  const double docv_dT = ns * p.cell_docv_dT_V_per_K(s.soc_frac);  // pack, V/K
+  out.heat_add_W = current_A * current_A * op.r_add_ohm;               // eq. 20, -I * dU_add
+  out.heat_faraday_W = -current_A * op.ocv_eq_V * (1.0 - eta);         // eq. 21, >= 0 on charge, 0 on discharge
+  const double docv_dT = ns * p.cell_docv_dT_V_per_K(s.soc_frac);      // pack, V/K
   out.heat_entropic_W = -current_A * docv_dT * s.temperature_K * eta;  // eq. 22, T in K
-  out.heat_hysteresis_W = -current_A * op.hyst_pack_V;              // eq. 23
-  out.heat_ohm_W = current_A * current_A * op.r_ohm_pack_ohm;       // eq. 24
-  out.heat_ct_W = current_A * current_A * op.r_ct_pack_ohm;         // eq. 25
-  out.heat_diff_W = -current_A * delta_u_diff_V;                    // eq. 26 (includes branch storage)
+  out.heat_hysteresis_W = -current_A * op.hyst_pack_V;                 // eq. 23
+  out.heat_ohm_W = current_A * current_A * op.r_ohm_pack_ohm;          // eq. 24
+  out.heat_ct_W = current_A * current_A * op.r_ct_pack_ohm;            // eq. 25
+  out.heat_diff_W = -current_A * delta_u_diff_V;                       // eq. 26 (includes branch storage)
   out.heat_total_W = out.heat_add_W + out.heat_faraday_W + out.heat_entropic_W + out.heat_hysteresis_W +
                      out.heat_ohm_W + out.heat_ct_W + out.heat_diff_W;  // eq. 27
 
@@ -407,8 +407,8 @@ BatteryStepResult battery_step(const BatteryParams& p, BatteryState& s, double p
   s.cell_throughput_Ah += cell_ah;
   if (p.ageing_prefactor > 0.0 && cell_ah > 0.0) {
     const double z = p.ageing_exponent;
-    const double log_k = std::log(p.ageing_prefactor) -
-                         p.ageing_activation_J_per_mol / (kGasConstant_J_per_molK * temperature_before_K);
+    const double log_k =
+        std::log(p.ageing_prefactor) - p.ageing_activation_J_per_mol / (kGasConstant_J_per_molK * temperature_before_K);
     const double d_ah = kAgeingThroughputPerAbsoluteAh * cell_ah * kWangReferenceCellCapacity_Ah / p.cell_capacity_Ah;
     const double loss_pct = std::max(0.0, units::kPercentPerFraction * (1.0 - s.soh_capacity_frac));
     double d_loss_pct;

@@ -21,22 +21,22 @@ constexpr int kMaxDiffusionBranches = 4;
 struct BatteryParams {
   // Cell tables over (soc fraction 0..1, temperature K).
   Table2D cell_ocv_V;
-  Table2D cell_r_ohm_ohm;   // ohmic resistance, scaled to cell_capacity_Ah, new cell
-  Table2D cell_r_diff_ohm;  // total diffusion resistance (sum over branches), new cell
-  Table2D cell_tau_diff_s;  // time constant of the table's single RC branch
+  Table2D cell_r_ohm_ohm;        // ohmic resistance, scaled to cell_capacity_Ah, new cell
+  Table2D cell_r_diff_ohm;       // total diffusion resistance (sum over branches), new cell
+  Table2D cell_tau_diff_s;       // time constant of the table's single RC branch
   Table1D cell_docv_dT_V_per_K;  // over soc fraction
   int diffusion_branches = 2;
   // Share of the total diffusion resistance and of its time constant per branch.
   std::array<double, kMaxDiffusionBranches> branch_resistance_share{};
   std::array<double, kMaxDiffusionBranches> branch_tau_factor{};
-  double charge_transfer_fraction = 0.2;  // R_ct = fraction * R_ohm
+  double charge_transfer_fraction = 0.2;   // R_ct = fraction * R_ohm
   double connection_resistance_ohm = 0.0;  // pack level (R_add)
   int series_cells = 1;
   int parallel_cells = 1;
   double cell_capacity_Ah = 1.0;  // new cell
   double hysteresis_max_V = 0.0;  // cell level
   double hysteresis_charge_fraction = 0.02;
-  double faraday_efficiency = 1.0;  // applied to charging current
+  double faraday_efficiency = 1.0;       // applied to charging current
   double max_discharge_current_A = 0.0;  // pack
   double max_charge_current_A = 0.0;     // pack, positive number
   double min_cell_voltage_V = 2.8;
@@ -90,7 +90,7 @@ struct BatteryStepResult {
   double terminal_power_W = 0.0;  // delivered (>0) or absorbed (<0)
   double current_A = 0.0;
   double terminal_voltage_V = 0.0;
-  double ocv_V = 0.0;             // pack open-circuit voltage including hysteresis
+  double ocv_V = 0.0;  // pack open-circuit voltage including hysteresis
   // Chemical (free-energy) power leaving the store: OCV_eq * I on discharge,
   // OCV_eq * I * eta_farad on charge. terminal_power_W = chemical_power_W - electrical losses.
   double chemical_power_W = 0.0;
@@ -102,9 +102,9 @@ struct BatteryStepResult {
   double heat_ohm_W = 0.0;
   double heat_ct_W = 0.0;
   double heat_diff_W = 0.0;
-  double heat_total_W = 0.0;     // eq. 27
+  double heat_total_W = 0.0;  // eq. 27
   double heat_to_coolant_W = 0.0;
-  bool limited = false;          // the request was cut to the limits
+  bool limited = false;  // the request was cut to the limits
 };
 
 // Advances the pack by dt_s drawing `power_request_W` at the terminals (cut to the

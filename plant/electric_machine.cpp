@@ -7,8 +7,8 @@
 #include "plant/common/csv.h"
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
-#include "vehicle.pb.h"
 #include "plant/common/units.h"
+#include "vehicle.pb.h"
 
 namespace phevsim {
 namespace {
@@ -58,7 +58,8 @@ MachineParams make_machine_params(const config::ElectricMachineSpec& spec, const
   p.max_torque_Nm = Table1D(lim_speed_radps, lim_max_Nm, lim_what.c_str());
   p.min_torque_Nm = Table1D(lim_speed_radps, lim_min_Nm, lim_what.c_str());
   if (lim_speed_radps.back() < p.max_speed_radps * (1 - kRelativeTolerance)) {
-    throw Error(ErrorCode::kInput, limits_path + ": limits end at " + num(lim_speed_radps.back() / units::kRadpsPerRpm) +
+    throw Error(ErrorCode::kInput, limits_path + ": limits end at " +
+                                       num(lim_speed_radps.back() / units::kRadpsPerRpm) +
                                        " rpm, below max_speed_rpm " + num(spec.max_speed_rpm()));
   }
 
@@ -105,16 +106,16 @@ MachineParams make_machine_params(const config::ElectricMachineSpec& spec, const
   std::vector<double> speeds_radps(ns);
   for (size_t i = 0; i < ns; ++i) speeds_radps[i] = speeds_rpm[i] * units::kRadpsPerRpm;
   if (speeds_radps.back() < p.max_speed_radps * (1 - kRelativeTolerance)) {
-    throw Error(ErrorCode::kInput, map_path + ": map ends at " + num(speeds_rpm.back()) +
-                                       " rpm, below max_speed_rpm " + num(spec.max_speed_rpm()));
+    throw Error(ErrorCode::kInput, map_path + ": map ends at " + num(speeds_rpm.back()) + " rpm, below max_speed_rpm " +
+                                       num(spec.max_speed_rpm()));
   }
   for (size_t r = 0; r < lim.rows.size(); ++r) {
     if (lim_max_Nm[r] > torques_Nm.back() * (1 + kRelativeTolerance) + kRelativeTolerance ||
         lim_min_Nm[r] < torques_Nm.front() * (1 + kRelativeTolerance) - kRelativeTolerance) {
       throw Error(ErrorCode::kInput, limits_path + ":" + std::to_string(lim.line_numbers[r]) +
                                          ": limits outside the efficiency map's torque range " +
-                                         num(torques_Nm.front()) + ".." + num(torques_Nm.back()) + " N·m (" +
-                                         map_path + ")");
+                                         num(torques_Nm.front()) + ".." + num(torques_Nm.back()) + " N·m (" + map_path +
+                                         ")");
     }
   }
 

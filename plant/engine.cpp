@@ -8,8 +8,8 @@
 #include "plant/common/csv.h"
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
-#include "vehicle.pb.h"
 #include "plant/common/units.h"
+#include "vehicle.pb.h"
 
 namespace phevsim {
 namespace {
@@ -62,13 +62,12 @@ EngineParams make_engine_params(const config::EngineSpec& spec, const std::strin
   for (size_t r = 0; r < wot.rows.size(); ++r) {
     wot_speed_radps[r] *= units::kRadpsPerRpm;
     if (!(wot_torque_Nm[r] > 0)) {
-      throw Error(ErrorCode::kInput, wot_path + ":" + std::to_string(wot.line_numbers[r]) +
-                                         ": max_torque_Nm must be > 0");
+      throw Error(ErrorCode::kInput,
+                  wot_path + ":" + std::to_string(wot.line_numbers[r]) + ": max_torque_Nm must be > 0");
     }
     if (wot_torque_Nm[r] > torques_Nm.back() * (1 + kWotRelativeTolerance)) {
-      throw Error(ErrorCode::kInput, wot_path + ":" + std::to_string(wot.line_numbers[r]) +
-                                         ": WOT torque " + std::to_string(wot_torque_Nm[r]) +
-                                         " N·m is above the map's top torque " +
+      throw Error(ErrorCode::kInput, wot_path + ":" + std::to_string(wot.line_numbers[r]) + ": WOT torque " +
+                                         std::to_string(wot_torque_Nm[r]) + " N·m is above the map's top torque " +
                                          std::to_string(torques_Nm.back()) + " N·m");
     }
   }
@@ -89,8 +88,8 @@ EngineParams make_engine_params(const config::EngineSpec& spec, const std::strin
       p.max_speed_radps > wot_speed_radps.back() + slack_radps) {
     throw Error(ErrorCode::kConfig, "engine: idle..max speed " + std::to_string(spec.idle_speed_rpm()) + ".." +
                                         std::to_string(spec.max_speed_rpm()) + " rpm must lie inside the map (" +
-                                        std::to_string(speeds_rpm.front()) + ".." +
-                                        std::to_string(speeds_rpm.back()) + " rpm) and the WOT curve");
+                                        std::to_string(speeds_rpm.front()) + ".." + std::to_string(speeds_rpm.back()) +
+                                        " rpm) and the WOT curve");
   }
   p.fuel_lhv_J_per_g = spec.fuel_lower_heating_value_j_per_g();
   p.fuel_density_kg_per_L = spec.fuel_density_kg_per_l();

@@ -27,8 +27,8 @@ RoadLoadParams make_road_load_params(const config::RoadLoadSpec& spec) {
   return p;
 }
 
-double road_load_force_N(const RoadLoadParams& p, double mass_kg, double speed_mps, double wind_mps,
-                         double grade_frac, bool moving) {
+double road_load_force_N(const RoadLoadParams& p, double mass_kg, double speed_mps, double wind_mps, double grade_frac,
+                         bool moving) {
   const double angle_rad = std::atan(grade_frac);
   const double grade_N = mass_kg * kGravity_mps2 * std::sin(angle_rad);  // eq. 2
   if (!moving) return grade_N;
@@ -43,7 +43,7 @@ double road_load_force_N(const RoadLoadParams& p, double mass_kg, double speed_m
   const double roll_N = mass_kg * kGravity_mps2 * cos_angle *
                         (p.rolling_coefficient + p.rolling_coefficient_per_mps * speed_mps +
                          p.rolling_coefficient_per_mps2 * speed_mps * speed_mps);  // eq. 5, wind-free rolling
-  return aero_N + roll_N + grade_N;  // eq. 6
+  return aero_N + roll_N + grade_N;                                                // eq. 6
 }
 
 }  // namespace phevsim

@@ -32,7 +32,7 @@ constexpr double kGravity_mps2 = 9.80665;
 // `speed_mps` (>= 0) into a head wind `wind_mps` on a grade `grade_frac` (rise/run).
 // The speed-independent rolling term acts only when moving (eq. 3: A·(V > 0)); the
 // grade force (eq. 2) acts always and may be negative downhill.
-double road_load_force_N(const RoadLoadParams& p, double mass_kg, double speed_mps, double wind_mps,
-                         double grade_frac, bool moving);
+double road_load_force_N(const RoadLoadParams& p, double mass_kg, double speed_mps, double wind_mps, double grade_frac,
+                         bool moving);
 
 }  // namespace phevsim

@@ -4,9 +4,9 @@
 #include <cmath>
 
 #include "plant/common/data_root.h"
+#include "plant/common/units.h"
 #include "scenario.pb.h"
 #include "vehicle.pb.h"
-#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {
@@ -63,14 +63,16 @@ void share_motor_force(const VehicleParams& p, const Speeds& w, double force_N, 
   if (force_N >= 0) {
     const double front_max = machine_max_torque_Nm(p.front_motor, w.front_radps);
     const double rear_max = machine_max_torque_Nm(p.rear_motor, w.rear_radps);
-    const double capacity_N = wheel_force_N(p, front_max, p.front_motor_ratio) + wheel_force_N(p, rear_max, p.rear_motor_ratio);
+    const double capacity_N =
+        wheel_force_N(p, front_max, p.front_motor_ratio) + wheel_force_N(p, rear_max, p.rear_motor_ratio);
     const double share = capacity_N > 0 ? std::min(1.0, force_N / capacity_N) * scale : 0.0;
     split->front_torque_Nm = share * front_max;
     split->rear_torque_Nm = share * rear_max;
   } else {
     const double front_min = machine_min_torque_Nm(p.front_motor, w.front_radps);
     const double rear_min = machine_min_torque_Nm(p.rear_motor, w.rear_radps);
-    const double capacity_N = wheel_force_N(p, front_min, p.front_motor_ratio) + wheel_force_N(p, rear_min, p.rear_motor_ratio);
+    const double capacity_N =
+        wheel_force_N(p, front_min, p.front_motor_ratio) + wheel_force_N(p, rear_min, p.rear_motor_ratio);
     const double share = capacity_N < 0 ? std::min(1.0, force_N / capacity_N) * scale : 0.0;
     split->front_torque_Nm = share * front_min;
     split->rear_torque_Nm = share * rear_min;
@@ -111,7 +113,10 @@ double bisect(double x_max, Feasible feasible) {
   double lo = 0.0, hi = x_max;
   for (int i = 0; i < kBisectionIterations; ++i) {
     const double mid = 0.5 * (lo + hi);
-    if (feasible(mid)) lo = mid; else hi = mid;
+    if (feasible(mid))
+      lo = mid;
+    else
+      hi = mid;
   }
   return lo;
 }
@@ -120,10 +125,14 @@ double bisect(double x_max, Feasible feasible) {
 
 const char* mode_name(Mode mode) {
   switch (mode) {
-    case Mode::kEv: return "ev";
-    case Mode::kSeries: return "series";
-    case Mode::kParallel: return "parallel";
-    case Mode::kEngine: return "engine";
+    case Mode::kEv:
+      return "ev";
+    case Mode::kSeries:
+      return "series";
+    case Mode::kParallel:
+      return "parallel";
+    case Mode::kEngine:
+      return "engine";
   }
   return "?";
 }
@@ -164,7 +173,7 @@ VehicleParams make_vehicle_params(const config::VehicleSpec& v, const std::strin
 VehicleState make_vehicle_state(const VehicleParams& p, const config::ScenarioSpec& scenario) {
   VehicleState s;
   const double battery_C = scenario.has_initial_battery_temperature_c() ? scenario.initial_battery_temperature_c()
-                                                                         : scenario.ambient_temperature_c();
+                                                                        : scenario.ambient_temperature_c();
   s.battery = make_battery_state(p.battery, scenario.initial_soc_pct(), battery_C, scenario.initial_soh_pct());
   return s;
 }
@@ -183,11 +192,10 @@ PowertrainPlan plan_powertrain(const VehicleParams& p, double mean_speed_mps, do
 
   double engine_torque_Nm = 0;
   if (mode == Mode::kSeries) {
-    const double gen_limit_Nm = -machine_min_torque_Nm(p.generator, plan.generator_radps) *
-                                p.engine_to_generator_ratio / p.gear_efficiency;
-    const double asked = c.mode == Mode::kEngine
-                             ? std::max(0.0, wheel_power_demand_W) / std::max(series_speed, 1.0)
-                             : c.engine_torque_Nm;
+    const double gen_limit_Nm =
+        -machine_min_torque_Nm(p.generator, plan.generator_radps) * p.engine_to_generator_ratio / p.gear_efficiency;
+    const double asked = c.mode == Mode::kEngine ? std::max(0.0, wheel_power_demand_W) / std::max(series_speed, 1.0)
+                                                 : c.engine_torque_Nm;
     engine_torque_Nm = std::clamp(asked, 0.0, std::min(engine_max_torque_Nm(p.engine, series_speed), gen_limit_Nm));
   } else if (mode == Mode::kParallel) {
     engine_torque_Nm = std::clamp(c.engine_torque_Nm, 0.0, engine_max_torque_Nm(p.engine, plan.engine_radps));
@@ -275,11 +283,11 @@ StepRecord advance(const VehicleParams& p, VehicleState& s, const SampledCycle& 
   const double mean_speed_mps = m.wheel_speed_radps * p.wheel_radius_m;
 
   const PowertrainPlan planned = plan_powertrain(p, mean_speed_mps, demand_N, m.wheel_power_demand_W, c,
-                                               m.max_discharge_power_W, m.max_charge_power_W);
+                                                 m.max_discharge_power_W, m.max_charge_power_W);
   const Mode mode = planned.mode;
   const double series_speed = planned.series_engine_speed_radps;
-  const Split split{planned.engine_torque_Nm, planned.front_motor_torque_Nm, planned.rear_motor_torque_Nm,
-                    planned.generator_torque_Nm, planned.powertrain_force_N, planned.battery_power_W};
+  const Split split{planned.engine_torque_Nm,    planned.front_motor_torque_Nm, planned.rear_motor_torque_Nm,
+                    planned.generator_torque_Nm, planned.powertrain_force_N,    planned.battery_power_W};
 
   // Friction brakes take what regeneration does not.
   const double powertrain_N = split.powertrain_force_N;
@@ -287,7 +295,8 @@ StepRecord advance(const VehicleParams& p, VehicleState& s, const SampledCycle& 
 
   // Longitudinal dynamics (eqs. 1, 7): explicit in the road load, energy-consistent in
   // the mean speed of the step.
-  const bool moving = v0 > 0 || powertrain_N + friction_N > road_load_force_N(p.road, p.mass_kg, 0.0, p.wind_mps, m.grade_frac, true);
+  const bool moving =
+      v0 > 0 || powertrain_N + friction_N > road_load_force_N(p.road, p.mass_kg, 0.0, p.wind_mps, m.grade_frac, true);
   double road_N = road_load_force_N(p.road, p.mass_kg, v0, p.wind_mps, m.grade_frac, moving);
   double v1 = v0 + (powertrain_N + friction_N - road_N) / p.equivalent_mass_kg * dt_s;
   if (!moving) {
@@ -351,7 +360,8 @@ StepRecord advance(const VehicleParams& p, VehicleState& s, const SampledCycle& 
   // Driver integrator (anti-windup: frozen while the powertrain falls short).
   const double delivered_N = powertrain_N + friction_N;
   const double trace_error_mps = (m.target_speed_mps - v1);
-  if (delivered_N >= demand_N - kAntiWindupForce_N || trace_error_mps < 0) s.driver_integral_m += trace_error_mps * dt_s;
+  if (delivered_N >= demand_N - kAntiWindupForce_N || trace_error_mps < 0)
+    s.driver_integral_m += trace_error_mps * dt_s;
 
   s.speed_mps = v1;
   s.distance_m += distance_m;

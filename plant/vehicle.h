@@ -38,7 +38,7 @@ const char* mode_name(Mode mode);
 // Driver: feed-forward of the trace's acceleration and road load, plus PI on the
 // speed error, as a wheel-force demand.
 struct DriverParams {
-  double kp_N_per_mps = 0;     // set from the equivalent mass: m_eq / response time
+  double kp_N_per_mps = 0;  // set from the equivalent mass: m_eq / response time
   double ki_N_per_m = 0;
   double response_time_s = 1.0;
   double integral_time_s = 4.0;
@@ -55,7 +55,7 @@ struct VehicleParams {
   double engine_to_generator_ratio = 1;
   double gear_efficiency = 1;
   double max_brake_force_N = 0;
-  double auxiliary_load_W = 0;    // base + scenario
+  double auxiliary_load_W = 0;  // base + scenario
   double ambient_K = 298.15;
   double wind_mps = 0;
   RoadLoadParams road;
@@ -77,7 +77,7 @@ struct VehicleState {
   double distance_m = 0;
   double driver_integral_m = 0;  // integral of the speed error
   bool engine_on = false;
-  Mode mode = Mode::kEv;         // mode delivered in the last step
+  Mode mode = Mode::kEv;  // mode delivered in the last step
   BatteryState battery;
 };
 
@@ -88,19 +88,19 @@ struct Measurement {
   uint64_t step = 0;
   uint64_t time_ns = 0;
   double speed_mps = 0;
-  double target_speed_mps = 0;       // trace at k+1
+  double target_speed_mps = 0;  // trace at k+1
   double grade_frac = 0;
   double distance_m = 0;
-  double wheel_force_demand_N = 0;   // driver, for the coming step
-  double wheel_power_demand_W = 0;   // demand force x mean target speed of the step
-  double wheel_speed_radps = 0;      // at the mean target speed of the step
+  double wheel_force_demand_N = 0;  // driver, for the coming step
+  double wheel_power_demand_W = 0;  // demand force x mean target speed of the step
+  double wheel_speed_radps = 0;     // at the mean target speed of the step
   double soc_pct = 0;
   double battery_temperature_C = 0;
   double max_discharge_power_W = 0;  // battery terminal limits for this step
   double max_charge_power_W = 0;
   double auxiliary_load_W = 0;
   bool engine_on = false;
-  Mode mode = Mode::kEv;             // delivered in the previous step
+  Mode mode = Mode::kEv;  // delivered in the previous step
 };
 
 // Controller set-points for the coming step. The plant applies them within limits.
@@ -122,10 +122,10 @@ struct StepRecord {
   double speed_mps = 0;         // at k+1
   double target_speed_mps = 0;  // trace at k+1
   double acceleration_mps2 = 0;
-  double distance_m = 0;        // at k+1
+  double distance_m = 0;  // at k+1
   double grade_frac = 0;
   double wheel_force_demand_N = 0;
-  double wheel_force_N = 0;     // delivered by the powertrain and brakes
+  double wheel_force_N = 0;  // delivered by the powertrain and brakes
   double road_load_N = 0;
   double friction_brake_N = 0;  // <= 0
   double engine_speed_radps = 0;
@@ -143,8 +143,8 @@ struct StepRecord {
   double battery_temperature_C = 0;
   // Energy bookkeeping (J over the step).
   double fuel_energy_J = 0;
-  double battery_chemical_J = 0;     // leaving the store (> 0 discharge)
-  double engine_work_J = 0;          // brake work at the crankshaft
+  double battery_chemical_J = 0;  // leaving the store (> 0 discharge)
+  double engine_work_J = 0;       // brake work at the crankshaft
   double engine_loss_J = 0;
   double generator_loss_J = 0;
   double motor_loss_J = 0;
@@ -152,9 +152,9 @@ struct StepRecord {
   double battery_loss_J = 0;
   double auxiliary_J = 0;
   double brake_loss_J = 0;
-  double road_load_J = 0;            // includes the grade (potential) work
-  double kinetic_change_J = 0;       // equivalent mass
-  double unserved_battery_J = 0;     // electrical demand the battery could not give (0 when consistent)
+  double road_load_J = 0;         // includes the grade (potential) work
+  double kinetic_change_J = 0;    // equivalent mass
+  double unserved_battery_J = 0;  // electrical demand the battery could not give (0 when consistent)
 };
 
 Measurement measure(const VehicleParams& p, const VehicleState& s, const SampledCycle& cycle, uint64_t k);

@@ -2,9 +2,9 @@
 // (docs/dds-interface.md). START builds the manager from the scenario
 // (make_simulation -> make_energy_manager) and resets it with the trip; each valid
 // Measurement(k), in step order, becomes Command(k).
-#include <memory>
-
 #include <spdlog/spdlog.h>
+
+#include <memory>
 
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/runner.h"
@@ -17,8 +17,7 @@ namespace phevsim::services {
 namespace {
 
 struct HostedController {
-  explicit HostedController(const std::string& path)
-      : scenario(load_scenario(path)), sim(make_simulation(scenario)) {
+  explicit HostedController(const std::string& path) : scenario(load_scenario(path)), sim(make_simulation(scenario)) {
     sim.manager->reset(sim.trip);
   }
   LoadedScenario scenario;  // sim.trip.route points into it: never moved
@@ -39,9 +38,9 @@ class ControllerService {
         status_writer_(node_.writer<dds::ServiceStatusPubSubType>(topic::kServiceStatus, TopicKind::kState)),
         status_(status_writer_, dds::ROLE_CONTROLLER, "controller"),
         host_(control_, status_, "controller", load, [this](const std::string& id) {
-                forget_instance(command_, id);
-                forget_instance(signals_, id);
-              }) {}
+          forget_instance(command_, id);
+          forget_instance(signals_, id);
+        }) {}
 
   void serve() {
     while (!stop_requested()) {

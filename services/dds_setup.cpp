@@ -1,17 +1,16 @@
 #include "services/dds_setup.h"
 
 #include <arpa/inet.h>
-#include <ifaddrs.h>
-#include <netinet/in.h>
-
-#include <cstdlib>
-#include <memory>
-
-#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/rtps/attributes/ServerAttributes.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
+#include <ifaddrs.h>
+#include <netinet/in.h>
+
+#include <cstdlib>
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <memory>
 
 #include "plant/common/error.h"
 
@@ -54,8 +53,10 @@ DiscoveryServerAddress parse_server(const std::string& whole, const std::string&
   const size_t colon = entry.find(':');
   server.ip = entry.substr(0, colon);
   in_addr a{};
-  if (!parse_ipv4(server.ip, &a)) bad_value(kDiscoveryServerEnv, whole, "'" + server.ip + "' is not an IPv4 address; " + kAllowed);
-  if (a.s_addr == htonl(INADDR_ANY)) bad_value(kDiscoveryServerEnv, whole, "0.0.0.0 is no server address; " + std::string(kAllowed));
+  if (!parse_ipv4(server.ip, &a))
+    bad_value(kDiscoveryServerEnv, whole, "'" + server.ip + "' is not an IPv4 address; " + kAllowed);
+  if (a.s_addr == htonl(INADDR_ANY))
+    bad_value(kDiscoveryServerEnv, whole, "0.0.0.0 is no server address; " + std::string(kAllowed));
   if (colon != std::string::npos) {
     const std::string port = entry.substr(colon + 1);
     char* end = nullptr;
@@ -114,7 +115,8 @@ void apply_network_settings(const NetworkSettings& net, edds::DomainParticipantQ
     eprosima::fastdds::rtps::RemoteServerAttributes server;
     // The well-known prefix of `fastdds discovery -i ID` (id in byte 2).
     if (!eprosima::fastdds::rtps::get_server_client_default_guidPrefix(s.id, server.guidPrefix)) {
-      throw Error(ErrorCode::kConfig, std::string(kDiscoveryServerEnv) + ": no GUID prefix for server id " + std::to_string(s.id));
+      throw Error(ErrorCode::kConfig,
+                  std::string(kDiscoveryServerEnv) + ": no GUID prefix for server id " + std::to_string(s.id));
     }
     rtps::Locator_t locator;
     locator.kind = LOCATOR_KIND_UDPv4;
@@ -222,20 +224,23 @@ NetworkSettings parse_network_settings(const std::string& discovery_server, cons
       const size_t end = discovery_server.find(';', start);
       const std::string entry = discovery_server.substr(start, end == std::string::npos ? end : end - start);
       if (id > kMaxDiscoveryServerId && !entry.empty()) {
-        bad_value(kDiscoveryServerEnv, discovery_server, "more than " + std::to_string(kMaxDiscoveryServerId + 1) +
-                                                             " entries: a server id is 0.." + std::to_string(kMaxDiscoveryServerId));
+        bad_value(kDiscoveryServerEnv, discovery_server,
+                  "more than " + std::to_string(kMaxDiscoveryServerId + 1) + " entries: a server id is 0.." +
+                      std::to_string(kMaxDiscoveryServerId));
       }
       if (!entry.empty()) net.discovery_servers.push_back(parse_server(discovery_server, entry, id));
       if (end == std::string::npos) break;
       start = end + 1;
     }
-    if (net.discovery_servers.empty()) bad_value(kDiscoveryServerEnv, discovery_server, "names no server; expected IP[:PORT][;IP[:PORT]...]");
+    if (net.discovery_servers.empty())
+      bad_value(kDiscoveryServerEnv, discovery_server, "names no server; expected IP[:PORT][;IP[:PORT]...]");
   }
   if (!interface_ip.empty()) {
     in_addr a{};
     if (!parse_ipv4(interface_ip, &a) || a.s_addr == htonl(INADDR_ANY)) {
-      bad_value(kInterfaceEnv, interface_ip, "expected one IPv4 address of this host (dotted, not 0.0.0.0), the one the "
-                                             "other hosts reach it at");
+      bad_value(kInterfaceEnv, interface_ip,
+                "expected one IPv4 address of this host (dotted, not 0.0.0.0), the one the "
+                "other hosts reach it at");
     }
     net.interface_ip = interface_ip;
   } else {
@@ -271,8 +276,9 @@ edds::DomainParticipant* create_participant(int domain_id, const std::string& na
   if (!net.loopback_default) apply_network_settings(net, qos);
   if (const char* xml = std::getenv("PHEVSIM_DDS_XML"); xml != nullptr && *xml != '\0') {
     if (!net.loopback_default) {
-      throw Error(ErrorCode::kConfig, std::string("PHEVSIM_DDS_XML and ") + kDiscoveryServerEnv + " / " + kInterfaceEnv +
-                                          " exclude each other: the XML profile names its own transports and discovery");
+      throw Error(ErrorCode::kConfig,
+                  std::string("PHEVSIM_DDS_XML and ") + kDiscoveryServerEnv + " / " + kInterfaceEnv +
+                      " exclude each other: the XML profile names its own transports and discovery");
     }
     const char* profile = std::getenv("PHEVSIM_DDS_PROFILE");
     const std::string profile_name = profile != nullptr && *profile != '\0' ? profile : kDefaultXmlProfile;
@@ -284,8 +290,7 @@ edds::DomainParticipant* create_participant(int domain_id, const std::string& na
     }
     qos.name(name);
   }
-  edds::DomainParticipant* p =
-      factory->create_participant(domain_id, qos, listener, edds::StatusMask::none());
+  edds::DomainParticipant* p = factory->create_participant(domain_id, qos, listener, edds::StatusMask::none());
   if (p == nullptr) {
     throw Error(ErrorCode::kRuntime, "DDS: cannot create a participant on domain " + std::to_string(domain_id));
   }

@@ -38,13 +38,12 @@
 #pragma once
 
 #include <cstdint>
-#include <string>
-#include <vector>
-
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <fastdds/dds/publisher/qos/DataWriterQos.hpp>
 #include <fastdds/dds/subscriber/qos/DataReaderQos.hpp>
+#include <string>
+#include <vector>
 
 namespace phevsim::services {
 
@@ -69,10 +68,10 @@ constexpr const char* kLoggerProgress = "phevsim/logger_progress";
 
 // Sizes of the QoS. max_instances must be sized: Fast DDS' default of 10 keyed
 // instances makes writers block silently (docs/architecture.md §6).
-constexpr int32_t kMaxScenarios = 1024;         // keyed instances per topic
-constexpr int32_t kStepDepth = 8;               // lock-step topics: at most 1-2 samples per scenario in flight
-constexpr int32_t kStateDepth = 8;              // control / status / summary (transient local)
-constexpr int32_t kStepDoneBacklog = 1024;      // StepDone samples a slow logger may lag, per scenario
+constexpr int32_t kMaxScenarios = 1024;     // keyed instances per topic
+constexpr int32_t kStepDepth = 8;           // lock-step topics: at most 1-2 samples per scenario in flight
+constexpr int32_t kStateDepth = 8;          // control / status / summary (transient local)
+constexpr int32_t kStepDoneBacklog = 1024;  // StepDone samples a slow logger may lag, per scenario
 // Step batches unacknowledged per scenario before a worker's write would wait for the
 // logger. The farm keeps each scenario within kFarmLeadBatches of what the logger has
 // logged (logger_progress), so this bound is a safety net, and the memory a slow
@@ -87,8 +86,8 @@ constexpr uint32_t kBatchHeartbeatPeriod_ms = 1;
 // 100 steps (~50 kB) for each of its lanes per exchange; Fast DDS' 512 kB default
 // would hold only ten of them.
 constexpr uint32_t kSharedMemorySegment_bytes = 64u * 1024u * 1024u;
-constexpr int32_t kBlockingTimeLimit_s = 5;     // a writer blocked this long on a full history fails
-constexpr uint32_t kHeartbeatPeriod_ms = 100;   // bounds the stall after a lost sample
+constexpr int32_t kBlockingTimeLimit_s = 5;    // a writer blocked this long on a full history fails
+constexpr uint32_t kHeartbeatPeriod_ms = 100;  // bounds the stall after a lost sample
 // Participant liveliness: a process that dies without saying goodbye is dropped by
 // the others after the lease.
 constexpr int32_t kLeaseDuration_ms = 2000;
@@ -118,10 +117,10 @@ struct DiscoveryServerAddress {
 
 // The network of a participant, from the two variables above.
 struct NetworkSettings {
-  bool loopback_default = true;   // neither variable set: the loopback default
-  std::string interface_ip;       // UDPv4 white list (when not the loopback default)
+  bool loopback_default = true;                           // neither variable set: the loopback default
+  std::string interface_ip;                               // UDPv4 white list (when not the loopback default)
   std::vector<DiscoveryServerAddress> discovery_servers;  // empty: SIMPLE discovery
-  bool shared_memory = true;      // false as soon as a variable is set
+  bool shared_memory = true;                              // false as soon as a variable is set
 };
 
 // Parses the two values (empty = unset). Pure: checks syntax only. Throws

@@ -4,11 +4,11 @@
 // step, and publishes the ScenarioSummary the orchestrator (or farm) waits for.
 // Steps arrive one by one (StepDone, `phevsim run`) or in batches from farm workers
 // (StepBatch, `phevsim farm`; the scenario comes with its LaneAssignment).
+#include <spdlog/spdlog.h>
+
 #include <deque>
 #include <map>
 #include <memory>
-
-#include <spdlog/spdlog.h>
 
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/run_output.h"
@@ -18,11 +18,11 @@
 #include "phevsim_ddsPubSubTypes.h"
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
+#include "plant/common/units.h"
 #include "scenario.pb.h"
 #include "services/convert.h"
 #include "services/scenario_host.h"
 #include "services/service_common.h"
-#include "plant/common/units.h"
 
 namespace phevsim::services {
 namespace {
@@ -245,8 +245,9 @@ class LoggerService {
       return;
     }
     if (b.k_first() != h.next_k) {
-      publish_summary(id, h.next_k, nullptr,
-                      "logger: steps " + std::to_string(h.next_k) + ".. missing (got " + std::to_string(b.k_first()) + ")");
+      publish_summary(
+          id, h.next_k, nullptr,
+          "logger: steps " + std::to_string(h.next_k) + ".. missing (got " + std::to_string(b.k_first()) + ")");
       farm_logs_.erase(it);
       return;
     }

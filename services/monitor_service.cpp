@@ -17,8 +17,8 @@
 #include <thread>
 #include <vector>
 
-#include "phevsim_ddsPubSubTypes.h"
 #include "orchestrator/core/command_line.h"
+#include "phevsim_ddsPubSubTypes.h"
 #include "plant/common/error.h"
 #include "plant/common/units.h"
 #include "plant/vehicle.h"
@@ -92,8 +92,8 @@ struct Watched {
   double soc_pct = 0;
   uint8_t mode = 0;
   bool engine_on = false;
-  double fuel_g = 0;     // sum of fuel_g over the steps seen, in step order (as trace.csv)
-  uint64_t missed = 0;   // steps never seen (best effort)
+  double fuel_g = 0;    // sum of fuel_g over the steps seen, in step order (as trace.csv)
+  uint64_t missed = 0;  // steps never seen (best effort)
   uint64_t printed_k1 = 0;
   // step rate over the last refresh
   uint64_t rate_k1 = 0;
@@ -212,7 +212,7 @@ class Monitor {
       if (!wanted(id) || it == watched_.end() || it->second.done) continue;
       it->second.done = true;
       it->second.ok = m.ok() && it->second.summary.ParseFromArray(m.summary_protobuf().data(),
-                                                                 static_cast<int>(m.summary_protobuf().size()));
+                                                                  static_cast<int>(m.summary_protobuf().size()));
     }
     for (auto& [id, w] : watched_) {
       const double dt_s = std::chrono::duration<double>(now - w.rate_t).count();
@@ -231,9 +231,9 @@ class Monitor {
         std::printf("monitor: scenario=%s step=%" PRIu64 " steps=%" PRIu64 " time_s=%" PRIu64 ".%09" PRIu64
                     " speed_kmh=%.6g soc_pct=%.9g mode=%s engine_on=%d fuel_g=%.9g steps_per_s=%.0f missed=%" PRIu64
                     "\n",
-                    id.c_str(), w.k1, w.steps, w.time_ns / units::kWholeNanosecondsPerSecond, w.time_ns % units::kWholeNanosecondsPerSecond,
-                    w.speed_mps * units::kKmhPerMps, w.soc_pct, mode_name(static_cast<Mode>(w.mode)),
-                    w.engine_on ? 1 : 0, w.fuel_g, w.steps_per_s, w.missed);
+                    id.c_str(), w.k1, w.steps, w.time_ns / units::kWholeNanosecondsPerSecond,
+                    w.time_ns % units::kWholeNanosecondsPerSecond, w.speed_mps * units::kKmhPerMps, w.soc_pct,
+                    mode_name(static_cast<Mode>(w.mode)), w.engine_on ? 1 : 0, w.fuel_g, w.steps_per_s, w.missed);
         w.printed_k1 = w.k1;
       }
       if (w.done && !w.done_printed) {

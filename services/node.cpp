@@ -5,8 +5,7 @@
 namespace phevsim::services {
 namespace edds = eprosima::fastdds::dds;
 
-Node::Node(int domain_id, const std::string& role, const std::string& group,
-           edds::DomainParticipantListener* listener)
+Node::Node(int domain_id, const std::string& role, const std::string& group, edds::DomainParticipantListener* listener)
     : directory_(inbox_, listener), group_(group) {
   participant_ = create_participant(domain_id, participant_name(role, group), &directory_);
   edds::PublisherQos pub_qos = edds::PUBLISHER_QOS_DEFAULT;

@@ -4,9 +4,9 @@
 // Tick(0) -> publish Measurement(0). Then for each k: with Tick(k) and a valid
 // Command(k) in hand, advance k -> k+1, publish StepDone(k) and at once
 // Measurement(k+1), so that the controller works while the orchestrator ticks.
-#include <memory>
-
 #include <spdlog/spdlog.h>
+
+#include <memory>
 
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/runner.h"
@@ -59,8 +59,8 @@ class PlantService {
   static std::unique_ptr<HostedPlant> load(const dds::ScenarioControl& c) {
     auto h = std::make_unique<HostedPlant>(c.scenario_path().to_string());
     if (h->scenario.sampled.steps != c.steps() || h->scenario.sampled.step_ns != c.step_ns()) {
-      throw Error(ErrorCode::kConfig, c.scenario_path().to_string() +
-                                          ": steps / step_ns differ from the orchestrator's (another file?)");
+      throw Error(ErrorCode::kConfig,
+                  c.scenario_path().to_string() + ": steps / step_ns differ from the orchestrator's (another file?)");
     }
     spdlog::info("hosting {} ({} steps)", id_of(c), c.steps());
     return h;
@@ -81,8 +81,9 @@ class PlantService {
       if (found == nullptr) continue;
       HostedPlant& h = *found;
       if (!h.ready || t.k() != h.next_k || h.have_tick) {
-        status_.reject(id, t.k(), "Tick(" + std::to_string(t.k()) + "): the plant expects Tick(" +
-                                      std::to_string(h.next_k) + ") once");
+        status_.reject(
+            id, t.k(),
+            "Tick(" + std::to_string(t.k()) + "): the plant expects Tick(" + std::to_string(h.next_k) + ") once");
         continue;
       }
       h.have_tick = true;
@@ -105,7 +106,7 @@ class PlantService {
         wrong = "wrong step, the plant waits for the command of step " + std::to_string(h.next_k);
       } else if (wrong.empty() && (!h.measured || h.have_command)) {
         wrong = "unexpected: the plant has " + std::string(h.have_command ? "the command of this step already"
-                                                                           : "not published this step's measurement");
+                                                                          : "not published this step's measurement");
       }
       if (!wrong.empty()) {
         status_.reject(id, c.k(), "ControlCommand(" + std::to_string(c.k()) + "): " + wrong);
@@ -119,8 +120,8 @@ class PlantService {
 
   void announce_ready() {
     // Matched with the very services (a monitor's reader must not stand in for them).
-    if (measurement_.matched_with(node_.peer("controller")) < 1 ||
-        done_.matched_with(node_.peer("orchestrator")) < 1 || done_.matched_with(node_.peer("logger")) < 1) {
+    if (measurement_.matched_with(node_.peer("controller")) < 1 || done_.matched_with(node_.peer("orchestrator")) < 1 ||
+        done_.matched_with(node_.peer("logger")) < 1) {
       return;
     }
     host_.announce_ready();

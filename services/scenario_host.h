@@ -39,7 +39,10 @@ class ScenarioHost {
 
   ScenarioHost(Reader<dds::ScenarioControl>& control, StatusReporter& status, const char* role_name, Load load,
                Release release)
-      : control_(control), status_(status), role_name_(role_name), load_(std::move(load)),
+      : control_(control),
+        status_(status),
+        role_name_(role_name),
+        load_(std::move(load)),
         release_(std::move(release)) {}
 
   // Applies every control received since the last call, in arrival order. A repeated

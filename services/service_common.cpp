@@ -1,11 +1,10 @@
 #include "services/service_common.h"
 
+#include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <csignal>
 #include <iostream>
-
-#include <spdlog/spdlog.h>
 
 #include "orchestrator/core/command_line.h"
 #include "plant/common/error.h"
@@ -17,14 +16,15 @@ void on_stop_signal(int) { g_stop = 1; }
 }  // namespace
 
 std::string service_usage() {
-  return std::string("options:\n"
-                     "  --domain N      DDS domain id (default: $PHEVSIM_DDS_DOMAIN, else 0)\n"
-                     "  --group NAME    DDS partition shared with the orchestrator (default: none)\n"
-                     "  --verbose       log every scenario started and stopped\n"
-                     "Serves any number of scenarios (keyed by scenario id) until SIGINT or SIGTERM.\n"
-                     "Traffic stays on this host (shared memory and UDP on 127.0.0.1) unless\n"
-                     "$PHEVSIM_DDS_XML names a Fast DDS profiles file (see deploy/).\n"
-                     "\n") +
+  return std::string(
+             "options:\n"
+             "  --domain N      DDS domain id (default: $PHEVSIM_DDS_DOMAIN, else 0)\n"
+             "  --group NAME    DDS partition shared with the orchestrator (default: none)\n"
+             "  --verbose       log every scenario started and stopped\n"
+             "Serves any number of scenarios (keyed by scenario id) until SIGINT or SIGTERM.\n"
+             "Traffic stays on this host (shared memory and UDP on 127.0.0.1) unless\n"
+             "$PHEVSIM_DDS_XML names a Fast DDS profiles file (see deploy/).\n"
+             "\n") +
          exit_status_lines({ExitStatus::kOk, ExitStatus::kConfig, ExitStatus::kRunFailed});
 }
 
@@ -44,7 +44,8 @@ bool parse_service_args(const std::vector<std::string>& args, const char* role, 
   std::string domain;
   CLI::App app;
   add_service_options(app, out, &domain);
-  if (!parse_command_line(app, args, role, "usage: phevsim " + std::string(role) + " [options]\n\n" + service_usage())) {
+  if (!parse_command_line(app, args, role,
+                          "usage: phevsim " + std::string(role) + " [options]\n\n" + service_usage())) {
     return false;
   }
   apply_service_options(domain, role, out);
@@ -83,7 +84,8 @@ void StatusReporter::report(const std::string& scenario_id, uint64_t k, dds::Ser
 void StatusReporter::reject(const std::string& scenario_id, uint64_t k, const std::string& what) {
   const uint32_t n = ++rejects_[scenario_id];
   if (n > kMaxRejectReports) return;
-  const std::string detail = std::string(role_name_) + " rejected " + what + (n == kMaxRejectReports ? " (further rejections not reported)" : "");
+  const std::string detail = std::string(role_name_) + " rejected " + what +
+                             (n == kMaxRejectReports ? " (further rejections not reported)" : "");
   spdlog::warn("{} (scenario '{}', step {})", detail, scenario_id, k);
   report(scenario_id, k, dds::STATE_REJECTED, detail);
 }

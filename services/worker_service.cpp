@@ -6,6 +6,7 @@
 // up to `steps` steps with the in-process runner's own step (so a lane's results are
 // those of `phevsim run --in-process`), publishes one StepBatch per lane, then one
 // WorkerReport. Lanes that finished or failed are freed after the report.
+#include <spdlog/spdlog.h>
 #include <unistd.h>
 
 #include <deque>
@@ -13,12 +14,10 @@
 #include <map>
 #include <memory>
 
-#include <spdlog/spdlog.h>
-
+#include "orchestrator/core/command_line.h"
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/runner.h"
 #include "phevsim_ddsPubSubTypes.h"
-#include "orchestrator/core/command_line.h"
 #include "plant/common/error.h"
 #include "scenario.pb.h"
 #include "services/convert.h"
@@ -267,7 +266,8 @@ class WorkerService {
   std::vector<dds::LaneAssignment> received_;
   std::vector<dds::FarmTick> tick_in_;
   std::vector<dds::LaneReport> failures_;
-  std::deque<std::string> finished_;  // scenario ids whose batch instance is still registered  // lanes that failed outside a tick, reported with the next one
+  std::deque<std::string> finished_;  // scenario ids whose batch instance is still registered  // lanes that failed
+                                      // outside a tick, reported with the next one
   uint64_t last_seq_ = 0;
   dds::FarmTick pending_tick_;
   bool has_pending_tick_ = false;

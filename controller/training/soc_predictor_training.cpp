@@ -1,13 +1,13 @@
 #include "controller/training/soc_predictor_training.h"
 
+#include <torch/torch.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <random>
 #include <set>
-
-#include <torch/torch.h>
 
 #include "plant/common/csv.h"
 #include "plant/common/error.h"
@@ -71,9 +71,12 @@ uint32_t predictor_cycle_id(const std::string& cycle_name) {
 
 const char* predictor_split_name(PredictorSplit split) {
   switch (split) {
-    case PredictorSplit::kTrain: return "train";
-    case PredictorSplit::kValidation: return "validation";
-    case PredictorSplit::kTest: return "test";
+    case PredictorSplit::kTrain:
+      return "train";
+    case PredictorSplit::kValidation:
+      return "validation";
+    case PredictorSplit::kTest:
+      return "test";
   }
   return "?";
 }
@@ -87,8 +90,7 @@ PredictorDataset read_predictor_dataset(const std::string& path) {
   const CsvTable table = read_csv(path, numeric);
   std::array<int, kPredictorFeatureCount> columns{};
   for (int i = 0; i < kPredictorFeatureCount; ++i) columns[i] = table.column(predictor_feature_names()[i]);
-  const int target = table.column("end_soc_pct"), cycle = table.column("cycle_id"),
-            segment = table.column("segment");
+  const int target = table.column("end_soc_pct"), cycle = table.column("cycle_id"), segment = table.column("segment");
   PredictorDataset d;
   d.path = path;
   for (size_t r = 0; r < table.rows.size(); ++r) {
@@ -169,9 +171,10 @@ PredictorTrainingResult train_soc_predictor(const PredictorDataset& data, const 
   segments.erase(std::unique(segments.begin(), segments.end()), segments.end());
   shuffle(segments, rng);
   const size_t validation_segments =
-      segments.size() < 2 ? 0
-                          : std::max<size_t>(1, static_cast<size_t>(std::llround(options.validation_fraction *
-                                                                                 static_cast<double>(segments.size()))));
+      segments.size() < 2
+          ? 0
+          : std::max<size_t>(1, static_cast<size_t>(
+                                    std::llround(options.validation_fraction * static_cast<double>(segments.size()))));
   const std::set<int64_t> validation(segments.begin(), segments.begin() + validation_segments);
   result.split.resize(n);
   std::vector<size_t> train_rows, validation_rows;
@@ -208,7 +211,8 @@ PredictorTrainingResult train_soc_predictor(const PredictorDataset& data, const 
     }
     y_flat[i] = (change[i] - ys.mean[0]) / ys.scale[0];
   }
-  const torch::Tensor x_all = to_tensor(x_flat).view({static_cast<int64_t>(n), kPredictorFeatureCount}).to(torch::kFloat32);
+  const torch::Tensor x_all =
+      to_tensor(x_flat).view({static_cast<int64_t>(n), kPredictorFeatureCount}).to(torch::kFloat32);
   const torch::Tensor y_all = to_tensor(y_flat).view({static_cast<int64_t>(n), 1}).to(torch::kFloat32);
   const auto index_tensor = [](const std::vector<size_t>& rows) {
     std::vector<int64_t> v(rows.begin(), rows.end());
@@ -228,7 +232,10 @@ PredictorTrainingResult train_soc_predictor(const PredictorDataset& data, const 
   for (int hidden : options.hidden_widths) {
     linears.push_back(torch::nn::Linear(width, hidden));
     net->push_back(linears.back());
-    if (options.tanh_activation) net->push_back(torch::nn::Tanh()); else net->push_back(torch::nn::ReLU());
+    if (options.tanh_activation)
+      net->push_back(torch::nn::Tanh());
+    else
+      net->push_back(torch::nn::ReLU());
     width = hidden;
     result.widths.push_back(width);
   }
@@ -289,7 +296,8 @@ PredictorTrainingResult train_soc_predictor(const PredictorDataset& data, const 
     if (since_best >= options.patience_epochs) break;
     if (since_decay >= options.plateau_epochs && learning_rate > options.min_learning_rate) {
       learning_rate = std::max(options.min_learning_rate, learning_rate * kLearningRateDecay);
-      for (auto& group : optimizer.param_groups()) static_cast<torch::optim::AdamOptions&>(group.options()).lr(learning_rate);
+      for (auto& group : optimizer.param_groups())
+        static_cast<torch::optim::AdamOptions&>(group.options()).lr(learning_rate);
       since_decay = 0;
     }
   }
@@ -306,12 +314,14 @@ PredictorTrainingResult train_soc_predictor(const PredictorDataset& data, const 
   std::vector<int64_t> format = {kSocPredictorFormatVersion, kPredictorFeatureCount,
                                  static_cast<int64_t>(linears.size()),
                                  options.tanh_activation ? kActivationTanh : kActivationRelu, kPredictorSocFeature};
-  archive.write("format", torch::from_blob(format.data(), {static_cast<int64_t>(format.size())}, torch::kInt64).clone());
+  archive.write("format",
+                torch::from_blob(format.data(), {static_cast<int64_t>(format.size())}, torch::kInt64).clone());
   archive.write("input_mean", mean_t);
   archive.write("input_scale", scale_t);
   archive.write("target_mean_scale", target_t);
   for (size_t l = 0; l < linears.size(); ++l) {
-    archive.write("layer" + std::to_string(l) + ".weight", linears[l]->weight.detach().to(torch::kFloat64).contiguous());
+    archive.write("layer" + std::to_string(l) + ".weight",
+                  linears[l]->weight.detach().to(torch::kFloat64).contiguous());
     archive.write("layer" + std::to_string(l) + ".bias", linears[l]->bias.detach().to(torch::kFloat64).contiguous());
   }
   // Probe: the first training row, predicted by libtorch in double.

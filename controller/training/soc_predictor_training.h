@@ -54,11 +54,11 @@ const char* predictor_split_name(PredictorSplit split);
 // Fit of predicted to simulated end SOC over some rows. SOC in percent points.
 struct PredictorFitMetrics {
   size_t rows = 0;
-  double r2 = 0;                  // of the end SOC
+  double r2 = 0;  // of the end SOC
   double mae_pct = 0;
   double rmse_pct = 0;
   double max_abs_error_pct = 0;
-  double delta_r2 = 0;            // of the SOC change (end - start): the part the model must learn
+  double delta_r2 = 0;  // of the SOC change (end - start): the part the model must learn
 };
 // Metrics of rows where `mask[i]`; `start_soc_pct` gives the SOC change. Rows: >= 2.
 PredictorFitMetrics predictor_fit_metrics(const std::vector<double>& simulated_pct,
@@ -66,14 +66,14 @@ PredictorFitMetrics predictor_fit_metrics(const std::vector<double>& simulated_p
                                           const std::vector<double>& start_soc_pct, const std::vector<bool>& mask);
 
 struct PredictorTrainingResult {
-  std::vector<PredictorSplit> split;            // per row
-  std::vector<double> predicted_end_soc_pct;    // per row, by the saved file through SocPredictor
+  std::vector<PredictorSplit> split;          // per row
+  std::vector<double> predicted_end_soc_pct;  // per row, by the saved file through SocPredictor
   PredictorFitMetrics train, validation, test;
   std::vector<std::string> test_cycles;
   int epochs_run = 0;
-  int best_epoch = 0;                           // 1-based
+  int best_epoch = 0;                               // 1-based
   std::vector<double> train_loss, validation_loss;  // per epoch, MSE of the standardised target
-  std::vector<int> widths;                      // layer widths, input first
+  std::vector<int> widths;                          // layer widths, input first
   double seconds = 0;
 };
 

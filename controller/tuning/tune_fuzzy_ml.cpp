@@ -19,7 +19,6 @@
 //   reference runs (about two minutes) are kept in FILE when given and read from it
 //   when it exists.
 #include <google/protobuf/text_format.h>
-#include <nlopt.hpp>
 
 #include <algorithm>
 #include <chrono>
@@ -27,6 +26,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iostream>
+#include <nlopt.hpp>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -148,8 +148,8 @@ std::string render_rules(const std::string& tmpl, const std::vector<double>& x) 
   replace_all(&t, "@POWER_VERY_HIGH@", fixed(high + value_of(x, "POWER_VERY_HIGH_INCREMENT")));
   // A cell's engine share w and, for its EV rule, 1 - w (the _EV field first: the
   // engine's name is its prefix).
-  for (const char* w : {"BELOW_LOW_URBAN", "BELOW_LOW_SPEED", "BELOW_MEDIUM_URBAN", "ON_MEDIUM_URBAN", "ON_MEDIUM_SPEED",
-                        "ON_HIGH_URBAN", "ON_HIGH_SPEED", "ABOVE_HIGH_HIGHWAY"}) {
+  for (const char* w : {"BELOW_LOW_URBAN", "BELOW_LOW_SPEED", "BELOW_MEDIUM_URBAN", "ON_MEDIUM_URBAN",
+                        "ON_MEDIUM_SPEED", "ON_HIGH_URBAN", "ON_HIGH_SPEED", "ABOVE_HIGH_HIGHWAY"}) {
     replace_all(&t, std::string("@") + w + "_EV@", fixed(1 - value_of(x, w)));
     replace_all(&t, std::string("@") + w + "@", fixed(value_of(x, w)));
   }
@@ -173,9 +173,8 @@ std::string spec_text(const std::vector<double>& x) {
       "# fuzzy_ml's tuned parameters beside controller/data/fuzzy_mode.fll, written by\n"
       "# controller/tuning/tune_fuzzy_ml.sh (a FuzzyMlSpec in text format). The defaults of\n"
       "# FuzzyMlSpec in idl/controllers.proto are these values (a test checks it).\n";
-  for (const char* n :
-       {"sustain_equivalence_factor", "min_equivalence_factor", "soc_feedback_gain", "engine_start_hysteresis",
-        "min_mode_dwell_s"})
+  for (const char* n : {"sustain_equivalence_factor", "min_equivalence_factor", "soc_feedback_gain",
+                        "engine_start_hysteresis", "min_mode_dwell_s"})
     s += std::string(n) + ": " + fixed(value_of(x, n)) + "\n";
   return s;
 }
@@ -237,9 +236,9 @@ results::RunSummary run(LoadedScenario& scenario, const config::ControllerSpec& 
     c.mutable_fuzzy_ml()->set_final_soc_target_pct(soc);
     c.mutable_ecms()->set_final_soc_target_pct(soc);
   }
-  if (c.name() == "dp") c.mutable_dp()->set_final_soc_pct(scenario.spec.charge_sustaining_test()
-                                                               ? scenario.spec.initial_soc_pct()
-                                                               : kFinalSocTarget_pct);
+  if (c.name() == "dp")
+    c.mutable_dp()->set_final_soc_pct(scenario.spec.charge_sustaining_test() ? scenario.spec.initial_soc_pct()
+                                                                             : kFinalSocTarget_pct);
   *scenario.spec.mutable_controller() = c;
   Simulation sim = make_simulation(scenario);
   if (auto* dp = dynamic_cast<DpManager*>(sim.manager.get())) dp->set_initial_battery(sim.state.battery);
@@ -284,15 +283,15 @@ Score score(Context& ctx, const std::vector<double>& x) {
     s.gap_pct.push_back(gap);
     sum += gap;
     worst = std::max(worst, gap);
-    const double bound = ctx.scenarios[i].spec.charge_sustaining_test() ? kChargeSustainingStartsPerKmBound
-                                                                        : kStartsPerKmBound;
+    const double bound =
+        ctx.scenarios[i].spec.charge_sustaining_test() ? kChargeSustainingStartsPerKmBound : kStartsPerKmBound;
     penalty += kStartPenalty_pct_per_start_per_km * std::max(0.0, r.engine_starts_per_km() - bound);
     if (r.cycle_not_followed()) penalty += kNotFollowedPenalty_pct;
     // Off the target (only where the target is reachable: DP ends on it).
     const double target_pct = ctx.reference[i].final_soc_pct();
     if (target_pct < ctx.scenarios[i].spec.initial_soc_pct() + kFinalSocTolerance_pct &&
         std::abs(target_pct - (ctx.scenarios[i].spec.charge_sustaining_test() ? ctx.scenarios[i].spec.initial_soc_pct()
-                                                                               : kFinalSocTarget_pct)) <
+                                                                              : kFinalSocTarget_pct)) <
             kFinalSocTolerance_pct) {
       penalty += kFinalSocPenalty_pct_per_pct *
                  std::max(0.0, std::abs(r.final_soc_pct() - target_pct) - kFinalSocTolerance_pct);
@@ -419,7 +418,8 @@ int main_(int argc, char** argv) {
   std::cout << "\nparameters:\n";
   for (std::size_t i = 0; i < p.size(); ++i) std::cout << "  " << p[i].name << " = " << fixed(x[i]) << "\n";
   const double t = std::chrono::duration<double>(std::chrono::steady_clock::now() - ctx.start).count();
-  std::cout << "\n" << ctx.evaluations << " evaluations of " << ctx.trips.size() << " training trips in " << fixed(t, 0)
+  std::cout << "\n"
+            << ctx.evaluations << " evaluations of " << ctx.trips.size() << " training trips in " << fixed(t, 0)
             << " s; wrote " << out_dir << "/fuzzy_mode.fll and fuzzy_ml_tuned.pbtxt\n";
   return 0;
 }

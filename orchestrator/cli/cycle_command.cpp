@@ -13,11 +13,11 @@
 #include <vector>
 
 #include "orchestrator/core/command_line.h"
-#include "plant/cycles/cycle_synth.h"
 #include "orchestrator/core/summary.h"
-#include "plant/cycles/drive_cycle.h"
 #include "plant/common/error.h"
 #include "plant/common/units.h"
+#include "plant/cycles/cycle_synth.h"
+#include "plant/cycles/drive_cycle.h"
 
 namespace phevsim {
 namespace {
@@ -100,9 +100,9 @@ int run_stats(const std::vector<std::string>& args) {
     }
     return 0;
   }
-  std::vector<std::vector<std::string>> rows = {
-      {"cycle", "distance km", "total time s", "driving time s", "stop time s", "average speed km/h",
-       "average driving speed km/h", "max speed km/h", "stops", "elevation gain m", "elevation loss m"}};
+  std::vector<std::vector<std::string>> rows = {{"cycle", "distance km", "total time s", "driving time s",
+                                                 "stop time s", "average speed km/h", "average driving speed km/h",
+                                                 "max speed km/h", "stops", "elevation gain m", "elevation loss m"}};
   for (const auto& [name, s] : results) {
     rows.push_back({name, format("%.3f", s.distance_m / kMetresPerKm), format("%.1f", s.total_time_s),
                     format("%.1f", s.driving_time_s), format("%.1f", s.stop_time_s),
@@ -149,9 +149,17 @@ bool ends_with(const std::string& text, const std::string& suffix) {
 
 // The flags of `cycle synth`, each with one value, in the order of the recipe.
 const std::vector<std::string>& synth_flags() {
-  static const std::vector<std::string> flags = {
-      "--total-time-s",  "--stop-time-s",   "--stops", "--avg-speed-kmh", "--avg-driving-speed-kmh",
-      "--max-speed-kmh", "--distance-km", "--hilliness-pct", "--seed", "--name", "--out"};
+  static const std::vector<std::string> flags = {"--total-time-s",
+                                                 "--stop-time-s",
+                                                 "--stops",
+                                                 "--avg-speed-kmh",
+                                                 "--avg-driving-speed-kmh",
+                                                 "--max-speed-kmh",
+                                                 "--distance-km",
+                                                 "--hilliness-pct",
+                                                 "--seed",
+                                                 "--name",
+                                                 "--out"};
   return flags;
 }
 
@@ -166,12 +174,14 @@ bool parse_synth_args(const std::vector<std::string>& args, std::map<std::string
   for (const std::string& flag : synth_flags()) {
     if (options[flag]->count() > 0) (*given)[flag] = values[flag];
   }
-  for (const char* required : {"--total-time-s", "--stop-time-s", "--stops", "--max-speed-kmh", "--distance-km", "--out"}) {
+  for (const char* required :
+       {"--total-time-s", "--stop-time-s", "--stops", "--max-speed-kmh", "--distance-km", "--out"}) {
     if (!given->count(required)) synth_flag_error(std::string("missing ") + required);
   }
   if (!given->count("--avg-speed-kmh") && !given->count("--avg-driving-speed-kmh")) {
-    synth_flag_error("missing --avg-speed-kmh (distance / total time) or --avg-driving-speed-kmh "
-                     "(distance / driving time)");
+    synth_flag_error(
+        "missing --avg-speed-kmh (distance / total time) or --avg-driving-speed-kmh "
+        "(distance / driving time)");
   }
   return true;
 }
@@ -224,10 +234,10 @@ int run_synth(const std::vector<std::string>& args) {
   if (!given.count("--hilliness-pct")) recipe += " --hilliness-pct " + format("%g", kDefaultHillinessRmsGradePct);
   std::string sources_text;
   for (const auto& s : default_synth_source_cycles()) sources_text += (sources_text.empty() ? "" : " ") + s;
-  write_file_atomically(out, synth_cycle_csv(result, {"synthetic real-world-like cycle '" + name +
-                                                          "' (docs/cycles.md, Synthetic real-world-like cycles)",
-                                                      "made by: " + recipe,
-                                                      "micro-trips from the library cycles: " + sources_text}));
+  write_file_atomically(
+      out, synth_cycle_csv(result, {"synthetic real-world-like cycle '" + name +
+                                        "' (docs/cycles.md, Synthetic real-world-like cycles)",
+                                    "made by: " + recipe, "micro-trips from the library cycles: " + sources_text}));
 
   const auto deviation = [](double achieved, double target) {
     return format("%+.2f %%", units::kPercentPerFraction * (achieved - target) / target);
@@ -241,8 +251,8 @@ int run_synth(const std::vector<std::string>& args) {
                   deviation(a.stop_time_s, targets.stop_time_s)});
   rows.push_back({"driving time s (total - stop + 1)", format("%.0f", driving_target_s),
                   format("%.1f", a.driving_time_s), deviation(a.driving_time_s, driving_target_s)});
-  rows.push_back({"stops", std::to_string(targets.stops), std::to_string(a.stops),
-                  a.stops == targets.stops ? "exact" : "WRONG"});
+  rows.push_back(
+      {"stops", std::to_string(targets.stops), std::to_string(a.stops), a.stops == targets.stops ? "exact" : "WRONG"});
   const double avg_target = targets.average_speed_kmh.value_or(targets.distance_m / targets.total_time_s * to_kmh);
   rows.push_back({std::string("average speed km/h") + (targets.average_speed_kmh ? "" : " (implied)"),
                   format("%.2f", avg_target), format("%.2f", a.average_speed_kmh),
@@ -256,23 +266,24 @@ int run_synth(const std::vector<std::string>& args) {
                   deviation(a.max_speed_kmh, targets.max_speed_kmh)});
   rows.push_back({"distance km", format("%.3f", targets.distance_m / kMetresPerKm),
                   format("%.3f", a.distance_m / kMetresPerKm), deviation(a.distance_m, targets.distance_m)});
-  rows.push_back({"RMS grade %", format("%.2f", targets.hilliness_rms_grade_pct), format("%.2f", result.rms_grade_pct),
-                  targets.hilliness_rms_grade_pct > 0 ? deviation(result.rms_grade_pct, targets.hilliness_rms_grade_pct)
-                                                      : ""});
-  rows.push_back({"elevation gain / loss m", "", format("%.1f", a.elevation_gain_m) + " / " +
-                                                     format("%.1f", a.elevation_loss_m), ""});
+  rows.push_back(
+      {"RMS grade %", format("%.2f", targets.hilliness_rms_grade_pct), format("%.2f", result.rms_grade_pct),
+       targets.hilliness_rms_grade_pct > 0 ? deviation(result.rms_grade_pct, targets.hilliness_rms_grade_pct) : ""});
+  rows.push_back({"elevation gain / loss m", "",
+                  format("%.1f", a.elevation_gain_m) + " / " + format("%.1f", a.elevation_loss_m), ""});
   print_aligned(rows);
   std::string classes;
   for (int c = 0; c < kMicroTripClassCount; ++c) {
     classes += (c ? ", " : "") + std::to_string(result.class_counts[c]) + " " +
                micro_trip_class_name(static_cast<MicroTripClass>(c));
   }
-  std::cout << "wrote " << out << " (" << result.cycle.time_s.size() << " samples at 1 Hz): "
-            << result.source_micro_trips << " source micro-trips (" << classes << "), speed scale "
-            << format("%.4f", result.speed_scale) << " (fastest driving period " << format("%.4f", result.peak_speed_scale)
-            << "), time scale " << format("%.4f", result.time_scale)
-            << ", accelerations within the sources' +" << format("%.2f", result.sources_acceleration.max_acceleration_mps2)
-            << " / -" << format("%.2f", result.sources_acceleration.max_deceleration_mps2) << " m/s^2\n";
+  std::cout << "wrote " << out << " (" << result.cycle.time_s.size()
+            << " samples at 1 Hz): " << result.source_micro_trips << " source micro-trips (" << classes
+            << "), speed scale " << format("%.4f", result.speed_scale) << " (fastest driving period "
+            << format("%.4f", result.peak_speed_scale) << "), time scale " << format("%.4f", result.time_scale)
+            << ", accelerations within the sources' +"
+            << format("%.2f", result.sources_acceleration.max_acceleration_mps2) << " / -"
+            << format("%.2f", result.sources_acceleration.max_deceleration_mps2) << " m/s^2\n";
   return 0;
 }
 

@@ -78,10 +78,11 @@ int farm_command(const std::vector<std::string>& args) {
   if (request.dry_run) return exit_code(ExitStatus::kOk);
   if (!request.quiet) {
     const double rate = outcome.stepping_s > 0 ? static_cast<double>(outcome.steps) / outcome.stepping_s : 0;
-    std::printf("farm: %zu done, %zu failed, %zu kept from before; %llu scenario-steps in %.2f s of stepping "
-                "(%.0f scenario-steps/s), %.2f s in all\n",
-                outcome.done, outcome.failed, outcome.skipped, static_cast<unsigned long long>(outcome.steps),
-                outcome.stepping_s, rate, outcome.wall_s);
+    std::printf(
+        "farm: %zu done, %zu failed, %zu kept from before; %llu scenario-steps in %.2f s of stepping "
+        "(%.0f scenario-steps/s), %.2f s in all\n",
+        outcome.done, outcome.failed, outcome.skipped, static_cast<unsigned long long>(outcome.steps),
+        outcome.stepping_s, rate, outcome.wall_s);
     std::printf("table: %s\n", outcome.table_path.c_str());
   }
   if (outcome.failed > 0) {

@@ -1,4 +1,6 @@
 // phevsim: the command line.
+#include <spdlog/spdlog.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <iostream>
@@ -10,44 +12,43 @@
 #include "orchestrator/cli/cycle_command.h"
 #include "orchestrator/cli/farm_command.h"
 #include "orchestrator/cli/predictor_command.h"
+#include "orchestrator/cli/run_command.h"
 #include "orchestrator/studies/rank.h"
 #include "orchestrator/studies/reproduce.h"
-#include "orchestrator/cli/run_command.h"
 #include "plant/common/error.h"
 #include "services/service_common.h"
-#include <spdlog/spdlog.h>
 
 namespace {
 
 std::string usage() {
   return "usage: phevsim COMMAND [args]\n"
-    "\n"
-    "Simulation of a series-parallel plug-in hybrid (Mitsubishi Outlander PHEV class)\n"
-    "and its energy management.\n"
-    "\n"
-    "commands:\n"
-    "  run SCENARIO.pbtxt      run one scenario; writes trace.csv and summary.json\n"
-    "  plant                   DDS service: the vehicle of every scenario it is given\n"
-    "  controller              DDS service: the energy manager of every scenario\n"
-    "  logger                  DDS service: writes trace.csv and summary.json of every scenario\n"
-    "  farm FARM.pbtxt         run a sweep of scenarios on workers; one table of results\n"
-    "  worker                  DDS service: hosts many farm scenarios at once\n"
-    "  monitor                 live view of the scenarios running over DDS (read-only)\n"
-    "  controllers             the energy managers a scenario can name, one line each\n"
-    "  cycle list              the drive cycles shipped with phevsim\n"
-    "  cycle stats CYCLE...    distance, times, speeds and stops of cycles (paper Table 2)\n"
-    "  predictor dataset|train the EV-mode SOC forecaster: training data, training\n"
-    "  rank CYCLE...           every controller against the dynamic-programming optimum\n"
-    "  reproduce               the paper's section 5 as a farm, and the report docs/reproduction.md\n"
-    "  help                    this text\n"
-    "\n"
-    "`phevsim COMMAND --help` describes each command. Run-time data (cycles, maps,\n"
-    "vehicles) is read from $PHEVSIM_DATA_DIR, else from the source tree. Paths in a\n"
-    "scenario, vehicle or farm file are relative to that file (a farm's output_directory\n"
-    "excepted); paths on the command line to the working directory.\n"
-    "\n"
-    "exit status (every command):\n" +
-    phevsim::exit_status_table_text();
+         "\n"
+         "Simulation of a series-parallel plug-in hybrid (Mitsubishi Outlander PHEV class)\n"
+         "and its energy management.\n"
+         "\n"
+         "commands:\n"
+         "  run SCENARIO.pbtxt      run one scenario; writes trace.csv and summary.json\n"
+         "  plant                   DDS service: the vehicle of every scenario it is given\n"
+         "  controller              DDS service: the energy manager of every scenario\n"
+         "  logger                  DDS service: writes trace.csv and summary.json of every scenario\n"
+         "  farm FARM.pbtxt         run a sweep of scenarios on workers; one table of results\n"
+         "  worker                  DDS service: hosts many farm scenarios at once\n"
+         "  monitor                 live view of the scenarios running over DDS (read-only)\n"
+         "  controllers             the energy managers a scenario can name, one line each\n"
+         "  cycle list              the drive cycles shipped with phevsim\n"
+         "  cycle stats CYCLE...    distance, times, speeds and stops of cycles (paper Table 2)\n"
+         "  predictor dataset|train the EV-mode SOC forecaster: training data, training\n"
+         "  rank CYCLE...           every controller against the dynamic-programming optimum\n"
+         "  reproduce               the paper's section 5 as a farm, and the report docs/reproduction.md\n"
+         "  help                    this text\n"
+         "\n"
+         "`phevsim COMMAND --help` describes each command. Run-time data (cycles, maps,\n"
+         "vehicles) is read from $PHEVSIM_DATA_DIR, else from the source tree. Paths in a\n"
+         "scenario, vehicle or farm file are relative to that file (a farm's output_directory\n"
+         "excepted); paths on the command line to the working directory.\n"
+         "\n"
+         "exit status (every command):\n" +
+         phevsim::exit_status_table_text();
 }
 
 // Leaves without static destructors: Fast DDS' teardown waits 1-2 s for its own

@@ -13,13 +13,13 @@
 #include "controller/training/soc_predictor_training.h"
 #include "orchestrator/core/command_line.h"
 #include "orchestrator/core/config_loader.h"
+#include "orchestrator/core/summary.h"
 #include "orchestrator/studies/predictor_dataset.h"
 #include "orchestrator/studies/predictor_evaluate.h"
-#include "plant/common/files.h"
-#include "orchestrator/core/summary.h"
 #include "plant/common/data_root.h"
-#include "plant/cycles/drive_cycle.h"
 #include "plant/common/error.h"
+#include "plant/common/files.h"
+#include "plant/cycles/drive_cycle.h"
 
 namespace phevsim {
 
@@ -128,7 +128,8 @@ bool parse_train_args(const std::vector<std::string>& args, TrainArgs* out) {
   if (!parse_command_line(app, args, "predictor train", predictor_usage())) return false;
   if (test_option->count() > 0) options.test_cycles = split_list(test_cycles);
   if (options.test_cycles.empty()) {
-    throw Error(ErrorCode::kConfig, "predictor train: --test-cycles needs a cycle name; see 'phevsim predictor --help'");
+    throw Error(ErrorCode::kConfig,
+                "predictor train: --test-cycles needs a cycle name; see 'phevsim predictor --help'");
   }
   if (hidden_option->count() > 0) {
     options.hidden_widths.clear();
@@ -174,7 +175,8 @@ int train_command(const std::vector<std::string>& args) {
   write_file_atomically(predictions_path, csv);
   std::string losses = "epoch,train_loss,validation_loss\n";
   for (size_t e = 0; e < r.train_loss.size(); ++e) {
-    losses += std::to_string(e + 1) + "," + std::to_string(r.train_loss[e]) + "," + std::to_string(r.validation_loss[e]) + "\n";
+    losses += std::to_string(e + 1) + "," + std::to_string(r.train_loss[e]) + "," +
+              std::to_string(r.validation_loss[e]) + "\n";
   }
   write_file_atomically(join_path(report_dir, "loss.csv"), losses);
 
@@ -199,8 +201,9 @@ int train_command(const std::vector<std::string>& args) {
   }
 
   std::string md = "# EV-mode SOC forecaster: training report\n\n";
-  md += "Written by `phevsim predictor train`. Metrics are of the saved model file, evaluated through\n"
-        "`SocPredictor::predict_end_soc_pct` (the real-time path). SOC in percent points.\n\n";
+  md +=
+      "Written by `phevsim predictor train`. Metrics are of the saved model file, evaluated through\n"
+      "`SocPredictor::predict_end_soc_pct` (the real-time path). SOC in percent points.\n\n";
   md += "- dataset: `" + data_path + "` (" + std::to_string(data.rows()) + " rows)\n";
   md += "- model file: `" + model_path + "`\n";
   md += "- seed: " + std::to_string(options.seed) + "\n";
@@ -222,12 +225,14 @@ int train_command(const std::vector<std::string>& args) {
   md += "- validation: " + fixed(100 * options.validation_fraction, 0) +
         " % of the training cycles' simulation runs (whole runs)\n\n";
   md += "## Fit\n\n";
-  md += "R² of the end SOC is inflated by the starting SOC, which the model is given; R² of the SOC change\n"
-        "(end − start) is the share of what had to be learned. MAE, RMSE and max are of the end SOC.\n\n";
+  md +=
+      "R² of the end SOC is inflated by the starting SOC, which the model is given; R² of the SOC change\n"
+      "(end − start) is the share of what had to be learned. MAE, RMSE and max are of the end SOC.\n\n";
   md += "| split | rows | R² end SOC | R² SOC change | MAE | RMSE | max abs error |\n|---|---|---|---|---|---|---|\n";
   md += metrics_row("train", r.train) + metrics_row("validation", r.validation) + metrics_row("test", r.test);
-  md += "\nPer test cycle:\n\n| cycle | rows | R² end SOC | R² SOC change | MAE | RMSE | max abs error |\n"
-        "|---|---|---|---|---|---|---|\n";
+  md +=
+      "\nPer test cycle:\n\n| cycle | rows | R² end SOC | R² SOC change | MAE | RMSE | max abs error |\n"
+      "|---|---|---|---|---|---|---|\n";
   std::vector<double> start(data.rows());
   for (size_t i = 0; i < data.rows(); ++i) start[i] = data.inputs[i][kPredictorSocFeature];
   for (const auto& [cycle, rows] : test_rows_by_cycle) {

@@ -11,10 +11,10 @@
 
 #include "orchestrator/core/command_line.h"
 #include "orchestrator/core/config_loader.h"
-#include "orchestrator/dds/dds_run.h"
 #include "orchestrator/core/runner.h"
 #include "orchestrator/core/summary.h"
 #include "orchestrator/core/trace_writer.h"
+#include "orchestrator/dds/dds_run.h"
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
 
@@ -45,8 +45,8 @@ std::string run_usage() {
          "  --quiet         no progress bar, no table (files are still written)\n"
          "  -h, --help      this text\n"
          "\n" +
-         exit_status_lines({ExitStatus::kOk, ExitStatus::kConfig, ExitStatus::kInput, ExitStatus::kIo,
-                            ExitStatus::kRunFailed});
+         exit_status_lines(
+             {ExitStatus::kOk, ExitStatus::kConfig, ExitStatus::kInput, ExitStatus::kIo, ExitStatus::kRunFailed});
 }
 
 bool parse_run_args(const std::vector<std::string>& args, RunRequest* request) {

@@ -1,5 +1,8 @@
 #include "orchestrator/core/config_loader.h"
 
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/io/tokenizer.h>
+#include <google/protobuf/text_format.h>
 #include <sys/stat.h>
 
 #include <algorithm>
@@ -9,10 +12,6 @@
 #include <regex>
 #include <sstream>
 #include <vector>
-
-#include <google/protobuf/descriptor.h>
-#include <google/protobuf/io/tokenizer.h>
-#include <google/protobuf/text_format.h>
 
 #include "controller/energy_manager.h"
 #include "options.pb.h"
@@ -113,13 +112,20 @@ struct Validator {
     const auto* r = m.GetReflection();
     const bool rep = f->is_repeated();
     switch (f->cpp_type()) {
-      case pb::FieldDescriptor::CPPTYPE_DOUBLE: return rep ? r->GetRepeatedDouble(m, f, index) : r->GetDouble(m, f);
-      case pb::FieldDescriptor::CPPTYPE_FLOAT: return rep ? r->GetRepeatedFloat(m, f, index) : r->GetFloat(m, f);
-      case pb::FieldDescriptor::CPPTYPE_INT32: return rep ? r->GetRepeatedInt32(m, f, index) : r->GetInt32(m, f);
-      case pb::FieldDescriptor::CPPTYPE_INT64: return static_cast<double>(rep ? r->GetRepeatedInt64(m, f, index) : r->GetInt64(m, f));
-      case pb::FieldDescriptor::CPPTYPE_UINT32: return rep ? r->GetRepeatedUInt32(m, f, index) : r->GetUInt32(m, f);
-      case pb::FieldDescriptor::CPPTYPE_UINT64: return static_cast<double>(rep ? r->GetRepeatedUInt64(m, f, index) : r->GetUInt64(m, f));
-      default: return 0;
+      case pb::FieldDescriptor::CPPTYPE_DOUBLE:
+        return rep ? r->GetRepeatedDouble(m, f, index) : r->GetDouble(m, f);
+      case pb::FieldDescriptor::CPPTYPE_FLOAT:
+        return rep ? r->GetRepeatedFloat(m, f, index) : r->GetFloat(m, f);
+      case pb::FieldDescriptor::CPPTYPE_INT32:
+        return rep ? r->GetRepeatedInt32(m, f, index) : r->GetInt32(m, f);
+      case pb::FieldDescriptor::CPPTYPE_INT64:
+        return static_cast<double>(rep ? r->GetRepeatedInt64(m, f, index) : r->GetInt64(m, f));
+      case pb::FieldDescriptor::CPPTYPE_UINT32:
+        return rep ? r->GetRepeatedUInt32(m, f, index) : r->GetUInt32(m, f);
+      case pb::FieldDescriptor::CPPTYPE_UINT64:
+        return static_cast<double>(rep ? r->GetRepeatedUInt64(m, f, index) : r->GetUInt64(m, f));
+      default:
+        return 0;
     }
   }
 
@@ -167,8 +173,8 @@ struct Validator {
         if (bad) {
           std::string allowed = has_min ? (exclusive ? "(" : "[") + format_number(lo) : "(-inf";
           allowed += ", " + (has_max ? format_number(hi) + "]" : std::string("inf)"));
-          throw Error(ErrorCode::kConfig, at + "field '" + name + "' = " + format_number(v) +
-                                              " is out of range; allowed " + allowed);
+          throw Error(ErrorCode::kConfig,
+                      at + "field '" + name + "' = " + format_number(v) + " is out of range; allowed " + allowed);
         }
       }
     }
@@ -257,13 +263,18 @@ void load_config_file(const std::string& path, pb::Message* message) {
 DriveCycle resolve_cycle(const config::CycleSpec& spec, const std::string& base_dir) {
   DriveCycle cycle;
   switch (spec.source_case()) {
-    case config::CycleSpec::kLibrary: cycle = library_cycle(spec.library()); break;
-    case config::CycleSpec::kFile: cycle = load_cycle_csv(join_path(base_dir, spec.file())); break;
+    case config::CycleSpec::kLibrary:
+      cycle = library_cycle(spec.library());
+      break;
+    case config::CycleSpec::kFile:
+      cycle = load_cycle_csv(join_path(base_dir, spec.file()));
+      break;
     case config::CycleSpec::kConstantSpeed:
       cycle = constant_speed_cycle(spec.constant_speed().speed_kmh(), spec.constant_speed().duration_s(),
                                    spec.constant_speed().ramp_acceleration_mps2());
       break;
-    default: throw Error(ErrorCode::kConfig, "cycle: one of library, file or constant_speed is required");
+    default:
+      throw Error(ErrorCode::kConfig, "cycle: one of library, file or constant_speed is required");
   }
   if (spec.repeat() > 1) cycle = repeat_cycle(cycle, static_cast<int>(spec.repeat()));
   return cycle;
@@ -318,7 +329,8 @@ LoadedScenario load_scenario_spec(config::ScenarioSpec spec, const std::string& 
   load_config_file(s.vehicle_path, &s.vehicle);
   const auto& b = s.vehicle.battery();
   if (b.min_soc_pct() >= b.max_soc_pct()) {
-    throw Error(ErrorCode::kConfig, s.vehicle_path + ": field 'battery.min_soc_pct' must be below 'battery.max_soc_pct'");
+    throw Error(ErrorCode::kConfig,
+                s.vehicle_path + ": field 'battery.min_soc_pct' must be below 'battery.max_soc_pct'");
   }
   auto* controller = s.spec.mutable_controller();
   if (controller->name() == "fuzzy_ml" && !controller->fuzzy_ml().has_model_file() &&

@@ -3,9 +3,9 @@
 // referenced files. Every error names file, line and field and throws Error(kConfig).
 #pragma once
 
-#include <string>
-
 #include <google/protobuf/message.h>
+
+#include <string>
 
 #include "plant/cycles/drive_cycle.h"
 #include "plant/vehicle.h"

@@ -1,12 +1,12 @@
 #include "orchestrator/core/farm_spec.h"
 
-#include <cmath>
-#include <cstdio>
-#include <set>
-
 #include <google/protobuf/descriptor.h>
 #include <google/protobuf/io/tokenizer.h>
 #include <google/protobuf/text_format.h>
+
+#include <cmath>
+#include <cstdio>
+#include <set>
 
 #include "orchestrator/core/config_loader.h"
 #include "plant/common/error.h"
@@ -64,7 +64,8 @@ std::vector<const pb::FieldDescriptor*> resolve_path(const std::string& field, c
                                           "' (its fields: " + field_names(d) + ")");
     }
     if (f->is_repeated()) {
-      throw Error(ErrorCode::kConfig, where + ": field '" + field + "': '" + part + "' is a list; sweeps set single fields");
+      throw Error(ErrorCode::kConfig,
+                  where + ": field '" + field + "': '" + part + "' is a list; sweeps set single fields");
     }
     chain.push_back(f);
     d = f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE ? f->message_type() : nullptr;
@@ -101,7 +102,8 @@ std::vector<std::string> sweep_values(const config::Sweep& sweep, const std::str
   if (r.to() < r.from()) throw Error(ErrorCode::kConfig, where + ": range.to is below range.from");
   const double count = std::floor((r.to() - r.from()) / r.step() + kRangeEndTolerance) + 1;
   if (count > static_cast<double>(kMaxFarmScenarios)) {
-    throw Error(ErrorCode::kConfig, where + ": the range has more than " + std::to_string(kMaxFarmScenarios) + " values");
+    throw Error(ErrorCode::kConfig,
+                where + ": the range has more than " + std::to_string(kMaxFarmScenarios) + " values");
   }
   std::vector<std::string> out;
   for (int i = 0; i < static_cast<int>(count); ++i) out.push_back(format_range_value(r.from() + i * r.step()));
@@ -132,7 +134,8 @@ Axis make_axis(const config::Sweep& sweep, const std::string& where) {
     if (columns[c].size() != columns[0].size()) {
       throw Error(ErrorCode::kConfig, where + ": field '" + axis.fields[c] + "' has " +
                                           std::to_string(columns[c].size()) + " values, '" + axis.fields[0] + "' has " +
-                                          std::to_string(columns[0].size()) + ": fields that change together need as many");
+                                          std::to_string(columns[0].size()) +
+                                          ": fields that change together need as many");
     }
   }
   axis.values.resize(columns[0].size());
@@ -194,8 +197,8 @@ void set_scenario_field(config::ScenarioSpec* spec, const std::string& field, co
   FirstError errors;
   parser.RecordErrorsTo(&errors);
   if (!parser.ParseFromString(text, &patch)) {
-    throw Error(ErrorCode::kConfig, where + ": field '" + field + "': value '" + value + "' is not valid (" +
-                                        errors.text + ")");
+    throw Error(ErrorCode::kConfig,
+                where + ": field '" + field + "': value '" + value + "' is not valid (" + errors.text + ")");
   }
   // Replace the leaf whole (a message value does not merge into the old one).
   pb::Message* parent = spec;
@@ -212,13 +215,19 @@ Farm load_farm(const std::string& path) {
   const std::string dir = parent_dir(path);
   config::ScenarioSpec base;
   switch (f.base_source_case()) {
-    case config::FarmSpec::kBase: base = f.base(); break;
-    case config::FarmSpec::kBaseFile: load_config_file(f.base_file(), &base); break;
-    default: throw Error(ErrorCode::kConfig, path + ": missing required field 'base' (or 'base_file')");
+    case config::FarmSpec::kBase:
+      base = f.base();
+      break;
+    case config::FarmSpec::kBaseFile:
+      load_config_file(f.base_file(), &base);
+      break;
+    default:
+      throw Error(ErrorCode::kConfig, path + ": missing required field 'base' (or 'base_file')");
   }
 
   std::vector<Axis> farm_axes;
-  for (int i = 0; i < f.sweep_size(); ++i) farm_axes.push_back(make_axis(f.sweep(i), path + ": sweep " + std::to_string(i + 1)));
+  for (int i = 0; i < f.sweep_size(); ++i)
+    farm_axes.push_back(make_axis(f.sweep(i), path + ": sweep " + std::to_string(i + 1)));
 
   struct Part {
     std::string name;
@@ -231,13 +240,15 @@ Farm load_farm(const std::string& path) {
   for (int g = 0; g < f.group_size(); ++g) {
     const auto& group = f.group(g);
     const std::string where = path + ": group '" + group.name() + "'";
-    if (!group_names.insert(group.name()).second) throw Error(ErrorCode::kConfig, where + ": a second group of that name");
+    if (!group_names.insert(group.name()).second)
+      throw Error(ErrorCode::kConfig, where + ": a second group of that name");
     Part part{group.name(), {}, farm_axes};
     for (int s = 0; s < group.set_size(); ++s) {
       resolve_path(group.set(s).field(), where + ", set " + std::to_string(s + 1));
       part.settings.emplace_back(group.set(s).field(), group.set(s).value());
     }
-    for (int s = 0; s < group.sweep_size(); ++s) part.axes.push_back(make_axis(group.sweep(s), where + ", sweep " + std::to_string(s + 1)));
+    for (int s = 0; s < group.sweep_size(); ++s)
+      part.axes.push_back(make_axis(group.sweep(s), where + ", sweep " + std::to_string(s + 1)));
     parts.push_back(std::move(part));
   }
 
@@ -295,8 +306,9 @@ Farm load_farm(const std::string& path) {
       validate_config(where + " [" + label + "]", dir, &s.spec);
       const LoadedScenario loaded = load_scenario_spec(s.spec, where + " [" + label + "]");
       if (loaded.spec.output().controller_signals()) {
-        throw Error(ErrorCode::kConfig, where + " [" + label + "]: output.controller_signals: farm step batches do "
-                                        "not carry the controller's signals; run the scenario with `phevsim run`");
+        throw Error(ErrorCode::kConfig, where + " [" + label +
+                                            "]: output.controller_signals: farm step batches do "
+                                            "not carry the controller's signals; run the scenario with `phevsim run`");
       }
       s.spec = loaded.spec;  // with the loader's completions (forecaster file, sustain targets)
       s.steps = loaded.sampled.steps;

@@ -10,7 +10,8 @@ Simulation::Simulation(const LoadedScenario& scenario)
       state(make_vehicle_state(params, scenario.spec)),
       manager(make_energy_manager(scenario.spec.controller(), params)) {
   trip.distance_m = scenario.sampled.distance_m.back();
-  trip.duration_s = static_cast<double>(scenario.sampled.steps * scenario.sampled.step_ns) * units::kSecondsPerNanosecond;
+  trip.duration_s =
+      static_cast<double>(scenario.sampled.steps * scenario.sampled.step_ns) * units::kSecondsPerNanosecond;
   trip.route = &scenario.sampled;
   trip.step_ns = scenario.sampled.step_ns;
   trip.initial_soc_pct = scenario.spec.initial_soc_pct();

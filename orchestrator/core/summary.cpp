@@ -1,11 +1,11 @@
 #include "orchestrator/core/summary.h"
 
+#include <google/protobuf/util/json_util.h>
+
 #include <cmath>
 #include <cstdio>
 #include <fstream>
 #include <sstream>
-
-#include <google/protobuf/util/json_util.h>
 
 #include "plant/common/error.h"
 #include "plant/common/units.h"
@@ -130,10 +130,12 @@ results::RunSummary SummaryBuilder::finish(const VehicleParams& params, const Ve
   const double sinks = engine_loss_J_ + gen_loss_J_ + motor_loss_J_ + gear_loss_J_ + battery_loss_J_ + aux_J_ +
                        brake_J_ + road_J_ + kinetic_J_ - unserved_J_;
   s.set_mean_engine_efficiency_pct(fuel_J_ > 0 ? units::kPercentPerFraction * engine_work_J_ / fuel_J_ : 0.0);
-  s.set_soc_correction_rate_g_per_kwh(units::kJoulesPerKwh / (best_engine_efficiency_ * kNominalElectricPathEfficiency * fuel_lhv_J_per_g_));
+  s.set_soc_correction_rate_g_per_kwh(units::kJoulesPerKwh /
+                                      (best_engine_efficiency_ * kNominalElectricPathEfficiency * fuel_lhv_J_per_g_));
   const double correction_g = battery_terminal_J_ / units::kJoulesPerKwh * s.soc_correction_rate_g_per_kwh();
   s.set_fuel_soc_corrected_l_per_100km((fuel_g_ + correction_g) / fuel_density_g_per_L_ * per_100km);
-  e->set_residual_pct(std::fabs(sources) > 0 ? units::kPercentPerFraction * (sources - sinks) / std::fabs(sources) : 0.0);
+  e->set_residual_pct(std::fabs(sources) > 0 ? units::kPercentPerFraction * (sources - sinks) / std::fabs(sources)
+                                             : 0.0);
   return s;
 }
 

@@ -21,7 +21,6 @@ constexpr double kFollowToleranceTime_s = 1.0;
 // only to charge a run's net battery energy at the engine's rate.
 constexpr double kNominalElectricPathEfficiency = 0.85;
 
-
 class SummaryBuilder final : public StepObserver {
  public:
   SummaryBuilder(std::string scenario, std::string cycle, std::string controller, double dt_s);

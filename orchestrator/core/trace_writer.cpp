@@ -1,9 +1,10 @@
 #include "orchestrator/core/trace_writer.h"
 
 #include <charconv>
-#include <cmath>
 #include <cinttypes>
+#include <cmath>
 #include <cstdio>
+
 #include "plant/common/units.h"
 
 namespace phevsim {
@@ -80,9 +81,10 @@ void TraceWriter::on_step(const Measurement& m, const Command& c, const StepReco
   append_g(text_, r.grade_frac * units::kPercentPerFraction, 4);
   text_ += mode_name(r.mode);
   text_ += r.engine_on ? ",1," : ",0,";
-  for (double v : {r.wheel_force_demand_N, r.wheel_force_N, r.friction_brake_N, r.engine_speed_radps * units::kRpmPerRadps,
-                   r.engine_torque_Nm, r.front_motor_torque_Nm, r.rear_motor_torque_Nm, r.generator_torque_Nm,
-                   r.battery.terminal_power_W * units::kKilowattsPerWatt, r.battery.current_A, r.battery.terminal_voltage_V}) {
+  for (double v :
+       {r.wheel_force_demand_N, r.wheel_force_N, r.friction_brake_N, r.engine_speed_radps * units::kRpmPerRadps,
+        r.engine_torque_Nm, r.front_motor_torque_Nm, r.rear_motor_torque_Nm, r.generator_torque_Nm,
+        r.battery.terminal_power_W * units::kKilowattsPerWatt, r.battery.current_A, r.battery.terminal_voltage_V}) {
     append_g(text_, v, 6);
   }
   append_g(text_, r.soc_pct, 9);
@@ -91,7 +93,8 @@ void TraceWriter::on_step(const Measurement& m, const Command& c, const StepReco
   append_g(text_, r.fuel_g / dt_s, 6);
   append_g(text_, cumulative_fuel_g_, 9);
   for (double v : {r.co2_g / dt_s, r.hc_g / dt_s * units::kMilligramsPerGram, r.co_g / dt_s * units::kMilligramsPerGram,
-                   r.nox_g / dt_s * units::kMilligramsPerGram}) append_g(text_, v, 6);
+                   r.nox_g / dt_s * units::kMilligramsPerGram})
+    append_g(text_, v, 6);
   if (controller_signals_) {
     text_ += mode_name(c.mode);
     text_ += ',';

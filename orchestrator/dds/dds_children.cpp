@@ -1,8 +1,8 @@
 #include "orchestrator/dds/dds_children.h"
 
 #include <poll.h>
-#include <sys/syscall.h>
 #include <sys/prctl.h>
+#include <sys/syscall.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -116,7 +116,8 @@ void ServiceProcesses::stop() {
   }
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(kChildStopGrace_ms);
   for (auto& p : fds) {
-    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    const auto left =
+        std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() > 0) ::poll(&p, 1, static_cast<int>(left.count()));
     ::close(p.fd);
   }

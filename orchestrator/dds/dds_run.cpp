@@ -12,16 +12,16 @@
 
 #include "orchestrator/core/run_output.h"
 #include "orchestrator/dds/dds_children.h"
-#include "plant/common/files.h"
 #include "phevsim_ddsPubSubTypes.h"
 #include "plant/common/error.h"
+#include "plant/common/files.h"
 #include "services/convert.h"
 #include "services/node.h"
 
 namespace phevsim {
 namespace {
 constexpr uint64_t kProgressUpdates = 50;  // progress bar updates per run
-constexpr int kProgressBarWidth = 40;       // characters
+constexpr int kProgressBarWidth = 40;      // characters
 namespace edds = eprosima::fastdds::dds;
 using services::Node;
 using services::TopicKind;
@@ -35,10 +35,14 @@ constexpr int kStopAckTimeout_s = 2;
 
 int role_index(dds::ServiceRole role) {
   switch (role) {
-    case dds::ROLE_PLANT: return 0;
-    case dds::ROLE_CONTROLLER: return 1;
-    case dds::ROLE_LOGGER: return 2;
-    default: return -1;
+    case dds::ROLE_PLANT:
+      return 0;
+    case dds::ROLE_CONTROLLER:
+      return 1;
+    case dds::ROLE_LOGGER:
+      return 2;
+    default:
+      return -1;
   }
 }
 
@@ -46,7 +50,8 @@ int role_index(dds::ServiceRole role) {
 class LossWatch final : public edds::DomainParticipantListener {
  public:
   explicit LossWatch(std::string group) : group_(std::move(group)) {}
-  void on_participant_discovery(edds::DomainParticipant*, eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+  void on_participant_discovery(edds::DomainParticipant*,
+                                eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
     using Info = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo;
     if (info.status != Info::REMOVED_PARTICIPANT && info.status != Info::DROPPED_PARTICIPANT) return;
     const std::string name = info.info.m_participantName.to_string();
@@ -54,8 +59,9 @@ class LossWatch final : public edds::DomainParticipantListener {
       if (name == services::participant_name(role, group_)) {
         std::lock_guard<std::mutex> lock(mutex_);
         if (lost_.empty()) {
-          lost_ = std::string(role) + (info.status == Info::DROPPED_PARTICIPANT ? " (its DDS participant stopped answering)"
-                                                                               : " (its DDS participant left)");
+          lost_ =
+              std::string(role) + (info.status == Info::DROPPED_PARTICIPANT ? " (its DDS participant stopped answering)"
+                                                                            : " (its DDS participant left)");
         }
       }
     }
@@ -274,18 +280,19 @@ class Orchestrator {
     return n;
   }
 
-
   Error not_ready() {
     std::string missing;
     for (auto& [id, s] : states_) {
       for (int r = 0; r < kRoles; ++r) {
         if (!s.ready[r]) missing += std::string(missing.empty() ? "" : ", ") + kRoleNames[r];
       }
-      if (s.ready[0] && s.ready[1] && s.ready[2] && tick_.matched_with(node_.peer("plant")) < 1) missing = "plant (tick reader)";
+      if (s.ready[0] && s.ready[1] && s.ready[2] && tick_.matched_with(node_.peer("plant")) < 1)
+        missing = "plant (tick reader)";
     }
-    return Error(ErrorCode::kRuntime, "no READY from " + missing + " within " + std::to_string(options_.ready_timeout_ms) +
-                                          " ms: are the services running on domain " + std::to_string(options_.domain_id) +
-                                          (options_.group.empty() ? "" : ", group " + options_.group) + "?");
+    return Error(ErrorCode::kRuntime,
+                 "no READY from " + missing + " within " + std::to_string(options_.ready_timeout_ms) +
+                     " ms: are the services running on domain " + std::to_string(options_.domain_id) +
+                     (options_.group.empty() ? "" : ", group " + options_.group) + "?");
   }
 
   Error stalled() {
@@ -296,7 +303,8 @@ class Orchestrator {
                                               " (plant or controller not answering)");
       }
     }
-    return Error(ErrorCode::kRuntime, "no summary from the logger for " + std::to_string(options_.stall_timeout_ms) + " ms");
+    return Error(ErrorCode::kRuntime,
+                 "no summary from the logger for " + std::to_string(options_.stall_timeout_ms) + " ms");
   }
 
   DdsRunOptions options_;
@@ -358,16 +366,16 @@ results::RunSummary run_scenario(const RunRequest& request) {
   const uint64_t every = std::max<uint64_t>(1, cycle.steps / kProgressUpdates);
   auto progress = [&](uint64_t k) {
     const int filled = static_cast<int>(kProgressBarWidth * k / cycle.steps);
-    std::fprintf(stderr, "\r  [%-*.*s] %3d%%", kProgressBarWidth, filled,
-                 "########################################", static_cast<int>(100 * k / cycle.steps));
+    std::fprintf(stderr, "\r  [%-*.*s] %3d%%", kProgressBarWidth, filled, "########################################",
+                 static_cast<int>(100 * k / cycle.steps));
   };
   const std::function<void(uint64_t)> shown = show_progress ? std::function<void(uint64_t)>(progress) : nullptr;
   const results::RunSummary result =
       request.in_process
           ? run_in_process(scenario,
-                           request.write_files ? (request.out_dir.empty() ? scenario.spec.output().directory()
-                                                                          : request.out_dir)
-                                               : std::string(),
+                           request.write_files
+                               ? (request.out_dir.empty() ? scenario.spec.output().directory() : request.out_dir)
+                               : std::string(),
                            shown, every)
           : run_scenario_dds(request, scenario, shown, every);
   if (show_progress) std::fprintf(stderr, "\n");

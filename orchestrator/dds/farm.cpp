@@ -1,7 +1,7 @@
 #include "orchestrator/dds/farm.h"
 
-#include "orchestrator/core/config_loader.h"
-
+#include <google/protobuf/descriptor.h>
+#include <google/protobuf/text_format.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -13,14 +13,12 @@
 #include <set>
 #include <sstream>
 
-#include <google/protobuf/descriptor.h>
-#include <google/protobuf/text_format.h>
-
-#include "orchestrator/dds/dds_children.h"
-#include "plant/common/files.h"
+#include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/summary.h"
+#include "orchestrator/dds/dds_children.h"
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
+#include "plant/common/files.h"
 #include "services/dds_setup.h"
 
 namespace phevsim {
@@ -94,7 +92,8 @@ void summary_values(const pb::Message& m, std::vector<std::string>* out) {
     }
     std::string text;
     pb::TextFormat::PrintFieldValueToString(m, f, -1, &text);
-    if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_STRING && text.size() >= 2) text = text.substr(1, text.size() - 2);
+    if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_STRING && text.size() >= 2)
+      text = text.substr(1, text.size() - 2);
     out->push_back(text);
   }
 }
@@ -103,7 +102,8 @@ std::string scenario_dir(const std::string& out_dir, const FarmScenario& s) { re
 
 }  // namespace
 
-FarmTable::FarmTable(const Farm& farm, std::string path) : farm_(farm), path_(std::move(path)), header_(header_of(farm)) {}
+FarmTable::FarmTable(const Farm& farm, std::string path)
+    : farm_(farm), path_(std::move(path)), header_(header_of(farm)) {}
 
 std::string FarmTable::header_of(const Farm& farm) {
   std::string h = kLeadColumns;
@@ -180,7 +180,8 @@ FarmOutcome run_farm_request(const FarmRequest& request) {
     }
     return {};
   }
-  const std::string out_dir = absolute_normal_path(request.out_dir.empty() ? farm.spec.output_directory() : request.out_dir);
+  const std::string out_dir =
+      absolute_normal_path(request.out_dir.empty() ? farm.spec.output_directory() : request.out_dir);
   make_directories(out_dir);
   FarmTable table(farm, join_path(out_dir, farm.spec.name() + ".csv"));
   if (file_exists(table.path()) && !request.resume && !request.fresh) {
@@ -221,9 +222,10 @@ FarmOutcome run_farm_request(const FarmRequest& request) {
                     : local                  ? static_cast<size_t>(request.workers)
                                              : 1;
     const uint32_t lanes =
-        request.lanes > 0 ? static_cast<uint32_t>(request.lanes)
-                          : std::min<uint32_t>(kMaxLanes, static_cast<uint32_t>((jobs.size() + request.workers - 1) /
-                                                                                 std::max(request.workers, 1)));
+        request.lanes > 0
+            ? static_cast<uint32_t>(request.lanes)
+            : std::min<uint32_t>(
+                  kMaxLanes, static_cast<uint32_t>((jobs.size() + request.workers - 1) / std::max(request.workers, 1)));
     std::vector<ChildSpec> children = {{"logger", {"logger"}}};
     std::set<std::string> local_workers;
     for (int w = 0; w < request.workers; ++w) {
@@ -248,7 +250,8 @@ FarmOutcome run_farm_request(const FarmRequest& request) {
         const double share = p.steps_total ? static_cast<double>(p.steps_done) / static_cast<double>(p.steps_total) : 1;
         const int filled = static_cast<int>(share * kProgressBarWidth);
         const double left_s = p.steps_per_s > 0 ? static_cast<double>(p.steps_total - p.steps_done) / p.steps_per_s : 0;
-        std::fprintf(stderr, "\r[%s%s] %zu/%zu done, %zu failed, %zu running, %zu workers, %.0f steps/s, %.0f s left   ",
+        std::fprintf(stderr,
+                     "\r[%s%s] %zu/%zu done, %zu failed, %zu running, %zu workers, %.0f steps/s, %.0f s left   ",
                      std::string(filled, '#').c_str(), std::string(kProgressBarWidth - filled, '.').c_str(), p.done,
                      p.total, p.failed, p.running, p.workers, p.steps_per_s, left_s);
       };

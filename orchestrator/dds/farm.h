@@ -7,8 +7,8 @@
 #include <string>
 #include <vector>
 
-#include "orchestrator/dds/farm_run.h"
 #include "orchestrator/core/farm_spec.h"
+#include "orchestrator/dds/farm_run.h"
 
 namespace phevsim {
 
@@ -42,14 +42,14 @@ struct FarmRequest {
   std::string out_dir;  // empty: the farm's output_directory
   bool dry_run = false;
   bool resume = false;
-  bool fresh = false;      // overwrite an earlier table
-  int workers = 2;         // local workers to start (0: only workers found on DDS)
-  int lanes = 0;           // lanes per local worker (0: the scenarios shared out, at most 256)
-  int wait_workers = 0;    // workers to wait for before the first assignment (0: the local ones, else 1)
+  bool fresh = false;    // overwrite an earlier table
+  int workers = 2;       // local workers to start (0: only workers found on DDS)
+  int lanes = 0;         // lanes per local worker (0: the scenarios shared out, at most 256)
+  int wait_workers = 0;  // workers to wait for before the first assignment (0: the local ones, else 1)
   bool quiet = false;
   bool write_files = true;
-  std::string domain;      // --domain (else $PHEVSIM_DDS_DOMAIN, else 0)
-  std::string group;       // --group; default: a partition of this farm alone ("farm-PID")
+  std::string domain;  // --domain (else $PHEVSIM_DDS_DOMAIN, else 0)
+  std::string group;   // --group; default: a partition of this farm alone ("farm-PID")
 };
 
 // Counts of a finished farm, for the command and the tests.

@@ -1,10 +1,10 @@
 #include "orchestrator/dds/farm_run.h"
 
 #include <chrono>
+#include <cstdio>
 #include <deque>
 #include <map>
 #include <mutex>
-#include <cstdio>
 #include <set>
 
 #include "orchestrator/core/summary.h"
@@ -35,7 +35,8 @@ double seconds_since(Clock::time_point t) { return std::chrono::duration<double>
 // Names of the participants that left (goodbye or lease expired).
 class Departures final : public edds::DomainParticipantListener {
  public:
-  void on_participant_discovery(edds::DomainParticipant*, eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
+  void on_participant_discovery(edds::DomainParticipant*,
+                                eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override {
     using Info = eprosima::fastrtps::rtps::ParticipantDiscoveryInfo;
     if (info.status != Info::REMOVED_PARTICIPANT && info.status != Info::DROPPED_PARTICIPANT) return;
     std::lock_guard<std::mutex> lock(mutex_);
@@ -56,9 +57,9 @@ enum class JobState { kPending, kRunning, kLogging, kFinal };
 struct JobTrack {
   JobState state = JobState::kPending;
   uint32_t attempt = 0;
-  std::string worker;  // running on (kRunning / kLogging)
-  uint64_t k = 0;      // steps done by the current attempt
-  uint64_t logged = 0; // of them, steps the logger has logged
+  std::string worker;   // running on (kRunning / kLogging)
+  uint64_t k = 0;       // steps done by the current attempt
+  uint64_t logged = 0;  // of them, steps the logger has logged
   FarmResult result;
 };
 
@@ -102,9 +103,11 @@ class FarmScheduler {
     Clock::time_point idle_since = Clock::now();
     while (finals_ < jobs_.size()) {
       node_.inbox().wait_for(std::chrono::milliseconds(kWaitSlice_ms));
-      if (interrupted()) throw Error(ErrorCode::kRuntime, "farm interrupted (finished scenarios are kept; --resume runs the rest)");
+      if (interrupted())
+        throw Error(ErrorCode::kRuntime, "farm interrupted (finished scenarios are kept; --resume runs the rest)");
       if (o_.logger_lost) {
-        if (const std::string what = o_.logger_lost(); !what.empty()) throw Error(ErrorCode::kRuntime, "the logger " + what);
+        if (const std::string what = o_.logger_lost(); !what.empty())
+          throw Error(ErrorCode::kRuntime, "the logger " + what);
       }
       if (departures_.gone(node_.peer("logger"))) throw Error(ErrorCode::kRuntime, "the logger left the farm");
       handle_status();
@@ -137,7 +140,8 @@ class FarmScheduler {
       node_.inbox().wait_for(std::chrono::milliseconds(kWaitSlice_ms));
       if (interrupted()) throw Error(ErrorCode::kRuntime, "farm interrupted");
       if (o_.logger_lost) {
-        if (const std::string what = o_.logger_lost(); !what.empty()) throw Error(ErrorCode::kRuntime, "the logger " + what);
+        if (const std::string what = o_.logger_lost(); !what.empty())
+          throw Error(ErrorCode::kRuntime, "the logger " + what);
       }
       if (ms_since(start_) > kLoggerWait_ms) throw Error(ErrorCode::kRuntime, "no logger answered within 30 s");
     }
@@ -207,7 +211,8 @@ class FarmScheduler {
       t.state = JobState::kPending;
       t.k = 0;
       if (t.attempt >= o_.max_attempts) {
-        finish(*it, false, "lost with its worker " + std::to_string(t.attempt) + " times (last: " + w.name + ", " + why + ")");
+        finish(*it, false,
+               "lost with its worker " + std::to_string(t.attempt) + " times (last: " + w.name + ", " + why + ")");
         continue;
       }
       pending_.push_front(*it);

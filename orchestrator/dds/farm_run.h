@@ -16,14 +16,14 @@
 namespace phevsim {
 
 struct FarmJob {
-  std::string id;                      // DDS key, unique in the farm, <= 63 characters
-  const config::ScenarioSpec* spec;    // validated, files absolute; outlives the run
-  std::string output_dir;              // absolute
+  std::string id;                    // DDS key, unique in the farm, <= 63 characters
+  const config::ScenarioSpec* spec;  // validated, files absolute; outlives the run
+  std::string output_dir;            // absolute
   uint64_t steps = 0;
 };
 
 struct FarmResult {
-  bool ok = false;           // false: failed, `reason` says why
+  bool ok = false;  // false: failed, `reason` says why
   std::string reason;
   uint32_t attempts = 0;     // 1 unless a worker was lost while running it
   std::string workers;       // the workers that ran it, ';'-separated, last one last
@@ -52,8 +52,8 @@ struct FarmRunOptions {
   // Called once per scenario, in completion order, from the scheduler's thread.
   std::function<void(size_t job, const FarmResult&)> on_result;
   std::function<void(const FarmProgress&)> progress;  // every kProgressPeriod_ms
-  int worker_wait_ms = 60000;  // no usable worker for this long while scenarios wait
-  int stall_timeout_ms = 30000;  // a worker that answers no tick for this long is lost
+  int worker_wait_ms = 60000;                         // no usable worker for this long while scenarios wait
+  int stall_timeout_ms = 30000;                       // a worker that answers no tick for this long is lost
   uint32_t max_attempts = 3;
 };
 constexpr int kProgressPeriod_ms = 250;

@@ -30,7 +30,7 @@ constexpr double kMaxCutStartShare = 0.5;     // a run starts in the first half 
 constexpr double kGradeShare = 0.6;           // flat routes given a synthetic altitude profile
 constexpr double kBaseGradeShare = 0.5;       // of those, with a steady climb or descent
 constexpr double kMaxBaseGradeFrac = 0.01;
-constexpr double kMaxHillGradeFrac = 0.04;    // per sinusoid
+constexpr double kMaxHillGradeFrac = 0.04;  // per sinusoid
 constexpr double kMinHillWavelength_m = 800, kMaxHillWavelength_m = 8000;
 constexpr double kMinConstantSpeedKmh = 15, kMaxConstantSpeedKmh = 130;
 constexpr double kMinConstantDuration_s = 300, kMaxConstantDuration_s = 3000;
@@ -81,7 +81,8 @@ DriveCycle synthetic_cycle(std::mt19937_64& rng) {
   const auto ramp_to = [&](double target_mps, double rate_mps2) {
     while (std::fabs(v.back() - target_mps) > 1e-9) {
       const double step = rate_mps2 * kSyntheticSample_s;
-      v.push_back(v.back() < target_mps ? std::min(target_mps, v.back() + step) : std::max(target_mps, v.back() - step));
+      v.push_back(v.back() < target_mps ? std::min(target_mps, v.back() + step)
+                                        : std::max(target_mps, v.back() - step));
     }
   };
   while (static_cast<double>(v.size()) * kSyntheticSample_s < total_s) {
@@ -150,7 +151,8 @@ SegmentPlan plan_segment(std::mt19937_64& rng, const std::vector<std::string>& n
     plan.source = kSyntheticRouteName;
     plan.route = synthetic_cycle(rng);
   }
-  if (is_flat(plan.route) && uniform(rng) < kGradeShare) plan.route = with_altitude_profile(plan.route, random_profile(rng));
+  if (is_flat(plan.route) && uniform(rng) < kGradeShare)
+    plan.route = with_altitude_profile(plan.route, random_profile(rng));
   plan.soh_pct = uniform(rng, kMinSohPct, kMaxSohPct);
   plan.ambient_C = uniform(rng, kMinAmbientC, kMaxAmbientC);
   plan.battery_C = plan.ambient_C + uniform(rng, 0, kMaxBatteryAboveAmbientC);
@@ -283,7 +285,8 @@ DriveCycle with_altitude_profile(const DriveCycle& cycle, const AltitudeProfile&
   }
   const auto altitude_m = [&](double d_m) {
     double a = p.base_grade_frac * d_m;
-    for (int j = 0; j < 2; ++j) a += p.amplitude_m[j] * std::sin(2 * units::kPi * d_m / p.wavelength_m[j] + p.phase_rad[j]);
+    for (int j = 0; j < 2; ++j)
+      a += p.amplitude_m[j] * std::sin(2 * units::kPi * d_m / p.wavelength_m[j] + p.phase_rad[j]);
     return a;
   };
   DriveCycle out = cycle;

@@ -40,16 +40,16 @@ constexpr const char* kSyntheticRouteName = "synthetic";
 
 struct PredictorDatasetOptions {
   uint64_t seed = 1;
-  int segments = 3000;         // simulation runs, each on its own route and state
-  int rows_per_segment = 10;   // (start, end) pairs read off each run
-  std::string vehicle_file;    // empty: the 20 kWh car (plant/data/vehicles/outlander_phev_20kwh.pbtxt)
-  int threads = 2;             // runs simulated in parallel; the output does not depend on it
+  int segments = 3000;        // simulation runs, each on its own route and state
+  int rows_per_segment = 10;  // (start, end) pairs read off each run
+  std::string vehicle_file;   // empty: the 20 kWh car (plant/data/vehicles/outlander_phev_20kwh.pbtxt)
+  int threads = 2;            // runs simulated in parallel; the output does not depend on it
 };
 
 struct PredictorDatasetStats {
   int segments = 0;
-  int segments_truncated = 0;    // stopped before the route's end: SOC reached minimum + margin
-  int segments_without_rows = 0; // truncated before the shortest route
+  int segments_truncated = 0;     // stopped before the route's end: SOC reached minimum + margin
+  int segments_without_rows = 0;  // truncated before the shortest route
   size_t rows = 0;
   uint64_t simulated_steps = 0;
   double seconds = 0;

@@ -81,8 +81,7 @@ PredictorEvaluation evaluate_predictor(const PredictorEvaluationRequest& request
   }
   if (e.forecasts.empty()) {
     throw Error(ErrorCode::kInput, request.where + ": the route driven is shorter than " +
-                                       std::to_string(static_cast<int>(kMinRoute_s)) +
-                                       " s: nothing to forecast");
+                                       std::to_string(static_cast<int>(kMinRoute_s)) + " s: nothing to forecast");
   }
   const double n = static_cast<double>(e.forecasts.size());
   e.mean_abs_error_pct = sum_abs / n;

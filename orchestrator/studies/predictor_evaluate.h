@@ -21,23 +21,23 @@ struct PredictorEvaluationRequest {
   // run is in EV mode. Validated as a scenario file is.
   config::ScenarioSpec scenario;
   std::string where = "(predictor evaluate)";  // names the scenario in errors
-  std::string model_path;                        // empty: the shipped model
-  double sample_every_s = 60;                    // forecasts are compared every this far
+  std::string model_path;                      // empty: the shipped model
+  double sample_every_s = 60;                  // forecasts are compared every this far
 };
 
 struct PredictorForecast {
   double time_s = 0;
   double distance_km = 0;
-  double soc_pct = 0;             // measured at this point
+  double soc_pct = 0;  // measured at this point
   double forecast_end_soc_pct = 0;
-  double error_pct = 0;           // forecast - actual end SOC, SOC points
+  double error_pct = 0;  // forecast - actual end SOC, SOC points
 };
 
 struct PredictorEvaluation {
   std::string cycle;
-  double distance_km = 0;          // of the route compared against
+  double distance_km = 0;  // of the route compared against
   double actual_end_soc_pct = 0;
-  bool battery_ran_out = false;    // the plant reached the SOC floor before the cycle's end
+  bool battery_ran_out = false;  // the plant reached the SOC floor before the cycle's end
   std::vector<PredictorForecast> forecasts;
   double mean_abs_error_pct = 0, rms_error_pct = 0, max_abs_error_pct = 0, bias_pct = 0;
 };

@@ -9,13 +9,13 @@
 
 #include "controller/dp_manager.h"
 #include "controller/energy_manager.h"
-#include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/command_line.h"
-#include "plant/common/files.h"
+#include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/runner.h"
 #include "orchestrator/core/summary.h"
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
+#include "plant/common/files.h"
 
 namespace phevsim {
 namespace {
@@ -43,7 +43,8 @@ std::string format(const char* pattern, double value) {
 bool is_path(const std::string& name) {
   const std::string extension = ".csv";
   return name.find('/') != std::string::npos ||
-         (name.size() > extension.size() && name.compare(name.size() - extension.size(), extension.size(), extension) == 0);
+         (name.size() > extension.size() &&
+          name.compare(name.size() - extension.size(), extension.size(), extension) == 0);
 }
 
 // The base of every run: the scenario file's (files absolute), else the defaults.
@@ -51,8 +52,8 @@ config::ScenarioSpec base_spec(const RankRequest& r, std::string* base_cycle_nam
   config::ScenarioSpec spec;
   if (!r.scenario_path.empty()) {
     load_config_file(r.scenario_path, &spec);
-    *base_cycle_name = spec.cycle().source_case() == config::CycleSpec::kLibrary ? spec.cycle().library()
-                                                                                 : spec.cycle().file();
+    *base_cycle_name =
+        spec.cycle().source_case() == config::CycleSpec::kLibrary ? spec.cycle().library() : spec.cycle().file();
   } else {
     spec.set_vehicle_file(join_path(data_root(), kDefaultVehicle));
     spec.set_step_ns(r.step_ns);
@@ -70,8 +71,10 @@ config::ScenarioSpec base_spec(const RankRequest& r, std::string* base_cycle_nam
 LoadedScenario make_scenario(config::ScenarioSpec spec, const std::string& cycle_arg, uint32_t repeat) {
   if (!cycle_arg.empty()) {
     spec.mutable_cycle()->Clear();
-    if (is_path(cycle_arg)) spec.mutable_cycle()->set_file(cycle_arg);
-    else spec.mutable_cycle()->set_library(cycle_arg);
+    if (is_path(cycle_arg))
+      spec.mutable_cycle()->set_file(cycle_arg);
+    else
+      spec.mutable_cycle()->set_library(cycle_arg);
   }
   spec.mutable_cycle()->set_repeat(repeat);
   spec.set_name("rank");
@@ -91,7 +94,8 @@ config::ControllerSpec targeted_spec(const config::ControllerSpec& base, const V
   if (name == "ecms") c.mutable_ecms()->set_final_soc_target_pct(target_pct);
   if (name == "fuzzy_ml") {
     c.mutable_fuzzy_ml()->set_final_soc_target_pct(target_pct);
-    if (!c.fuzzy_ml().has_model_file() && vehicle.has_forecaster) c.mutable_fuzzy_ml()->set_model_file(vehicle.forecaster);
+    if (!c.fuzzy_ml().has_model_file() && vehicle.has_forecaster)
+      c.mutable_fuzzy_ml()->set_model_file(vehicle.forecaster);
   }
   if (name == kDpName) {
     c.mutable_dp()->clear_depletion_pct();
@@ -249,9 +253,8 @@ std::vector<RankRow> rank_controllers(const RankRequest& request) {
 
 std::string rank_table(const std::vector<RankRow>& rows) {
   std::vector<std::vector<std::string>> cells = {
-      {"cycle", "controller", "fuel L/100km", "electricity kWh/100km", "total gas-eq L/100km",
-       "SOC-corr. fuel L/100km", "target SOC %", "final SOC %", "gap SOC-corr. %", "DP same SOC L/100km",
-       "gap same SOC %", "followed"}};
+      {"cycle", "controller", "fuel L/100km", "electricity kWh/100km", "total gas-eq L/100km", "SOC-corr. fuel L/100km",
+       "target SOC %", "final SOC %", "gap SOC-corr. %", "DP same SOC L/100km", "gap same SOC %", "followed"}};
   bool any_off_target = false;
   std::ostringstream notes;
   for (const auto& r : rows) {
@@ -262,15 +265,14 @@ std::string rank_table(const std::vector<RankRow>& rows) {
     }
     const auto& s = r.summary;
     const bool dp = r.controller == kDpName;
-    cells.push_back({r.cycle, r.controller, format("%.3f", s.fuel_l_per_100km()),
-                     format("%.2f", s.electricity_kwh_per_100km()),
-                     format("%.3f", s.total_gasoline_equivalent_l_per_100km()),
-                     format("%.3f", s.fuel_soc_corrected_l_per_100km()), format("%.1f", r.target_soc_pct),
-                     format("%.2f", s.final_soc_pct()) + (r.on_target ? "  " : " *"),
-                     dp ? "0" : format("%+.1f", r.gap_soc_corrected_pct),
-                     r.has_same_soc ? format("%.3f", r.dp_same_soc_corrected_L_per_100km) : "-",
-                     dp ? "0" : (r.has_same_soc ? format("%+.1f", r.gap_same_final_soc_pct) : "-"),
-                     s.cycle_not_followed() ? "no" : "yes"});
+    cells.push_back(
+        {r.cycle, r.controller, format("%.3f", s.fuel_l_per_100km()), format("%.2f", s.electricity_kwh_per_100km()),
+         format("%.3f", s.total_gasoline_equivalent_l_per_100km()), format("%.3f", s.fuel_soc_corrected_l_per_100km()),
+         format("%.1f", r.target_soc_pct), format("%.2f", s.final_soc_pct()) + (r.on_target ? "  " : " *"),
+         dp ? "0" : format("%+.1f", r.gap_soc_corrected_pct),
+         r.has_same_soc ? format("%.3f", r.dp_same_soc_corrected_L_per_100km) : "-",
+         dp ? "0" : (r.has_same_soc ? format("%+.1f", r.gap_same_final_soc_pct) : "-"),
+         s.cycle_not_followed() ? "no" : "yes"});
     if (dp) {
       char line[256];
       std::snprintf(line, sizeof line,
@@ -298,7 +300,8 @@ std::string rank_table(const std::vector<RankRow>& rows) {
   }
   os << "gap SOC-corr.: SOC-corrected fuel against DP's run to the target; gap same SOC: against DP\n"
         "re-solved and replayed to the controller's own final SOC (both SOC-corrected for the residual).\n";
-  if (any_off_target) os << "* final SOC more than " << format("%.0f", kRankSocTolerance_pct) << " point from the target.\n";
+  if (any_off_target)
+    os << "* final SOC more than " << format("%.0f", kRankSocTolerance_pct) << " point from the target.\n";
   os << notes.str();
   return os.str();
 }
@@ -325,8 +328,8 @@ std::string rank_csv(const std::vector<RankRow>& rows) {
        << num(s.final_soc_pct()) << ',' << num(dp ? 0.0 : r.gap_soc_corrected_pct) << ','
        << (r.has_same_soc ? num(r.dp_same_soc_corrected_L_per_100km) : "") << ','
        << (r.has_same_soc ? num(dp ? 0.0 : r.gap_same_final_soc_pct) : "") << ','
-       << (dp ? num(r.dp_estimate_fuel_L_per_100km) : "") << ',' << (dp ? num(r.dp_estimate_final_soc_pct) : "")
-       << ',' << (s.cycle_not_followed() ? "false" : "true") << ',' << num(r.target_soc_pct) << ','
+       << (dp ? num(r.dp_estimate_fuel_L_per_100km) : "") << ',' << (dp ? num(r.dp_estimate_final_soc_pct) : "") << ','
+       << (s.cycle_not_followed() ? "false" : "true") << ',' << num(r.target_soc_pct) << ','
        << (r.on_target ? "true" : "false") << '\n';
   }
   return os.str();
@@ -369,8 +372,8 @@ std::string rank_usage() {
          "(below it, or above both it and its model's prediction), stops the ranking with an\n"
          "error (a failed run): the optimum would not be a valid yardstick.\n"
          "\n" +
-         exit_status_lines({ExitStatus::kOk, ExitStatus::kConfig, ExitStatus::kInput, ExitStatus::kIo,
-                            ExitStatus::kRunFailed});
+         exit_status_lines(
+             {ExitStatus::kOk, ExitStatus::kConfig, ExitStatus::kInput, ExitStatus::kIo, ExitStatus::kRunFailed});
 }
 
 namespace {

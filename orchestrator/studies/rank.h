@@ -34,16 +34,16 @@ constexpr double kRankSocTolerance_pct = 1.0;
 constexpr double kDpLandingTolerance_pct = 0.3;
 
 struct RankRequest {
-  std::vector<std::string> cycles;   // library names or CSV paths; empty: the base scenario's cycle
-  std::string scenario_path;         // base scenario; empty: defaults (25 degC, no extra load)
-  std::string vehicle_path;          // overrides the scenario's; default plant/data/vehicles/outlander_phev_2019.pbtxt
-  bool has_initial_soc = false;      // else the scenario's initial_soc_pct (30 without a scenario)
+  std::vector<std::string> cycles;  // library names or CSV paths; empty: the base scenario's cycle
+  std::string scenario_path;        // base scenario; empty: defaults (25 degC, no extra load)
+  std::string vehicle_path;         // overrides the scenario's; default plant/data/vehicles/outlander_phev_2019.pbtxt
+  bool has_initial_soc = false;     // else the scenario's initial_soc_pct (30 without a scenario)
   double initial_soc_pct = 30;
   std::vector<uint32_t> repeats = {1};  // trip lengths: each cycle repeated this many times
-  bool has_final_soc = false;        // else the start SOC (charge-sustaining)
+  bool has_final_soc = false;           // else the start SOC (charge-sustaining)
   double final_soc_pct = 0;
-  uint64_t step_ns = 100000000;      // without a scenario, 0.1 s
-  bool same_final_soc_dp = true;     // also solve DP at each controller's final SOC
+  uint64_t step_ns = 100000000;   // without a scenario, 0.1 s
+  bool same_final_soc_dp = true;  // also solve DP at each controller's final SOC
 };
 
 // The command line after `phevsim rank` as a request (all parsing is here). Throws
@@ -52,21 +52,21 @@ struct RankRequest {
 RankRequest parse_rank_args(const std::vector<std::string>& args, std::string* out_csv, bool* help);
 
 struct RankRow {
-  std::string cycle;                 // the trip: cycle name, "_xN" when repeated
+  std::string cycle;  // the trip: cycle name, "_xN" when repeated
   std::string controller;
-  double target_soc_pct = 0;         // the final SOC every controller was given
-  bool on_target = true;             // final SOC within kRankSocTolerance_pct of the target
-  std::string status = "ok";         // "ok" or the error that stopped the run
+  double target_soc_pct = 0;  // the final SOC every controller was given
+  bool on_target = true;      // final SOC within kRankSocTolerance_pct of the target
+  std::string status = "ok";  // "ok" or the error that stopped the run
   results::RunSummary summary;
-  double gap_soc_corrected_pct = 0;  // against DP's replay to the target
+  double gap_soc_corrected_pct = 0;              // against DP's replay to the target
   double dp_same_soc_corrected_L_per_100km = 0;  // DP replayed to this row's final SOC
   double gap_same_final_soc_pct = 0;
   bool has_same_soc = false;
   // The DP row: the quasi-static model's own prediction of the run and the solve time.
   double dp_estimate_fuel_L_per_100km = 0;
   double dp_estimate_final_soc_pct = 0;
-  double dp_estimate_gap_pct = 0;    // (replay fuel - estimate) / estimate
-  double dp_solve_s = 0;             // wall time of the solve (not in the CSV)
+  double dp_estimate_gap_pct = 0;  // (replay fuel - estimate) / estimate
+  double dp_solve_s = 0;           // wall time of the solve (not in the CSV)
 };
 
 // Runs everything; a controller that fails (bad configuration) gets a row with its

@@ -12,12 +12,12 @@
 
 #include "orchestrator/core/command_line.h"
 #include "orchestrator/core/config_loader.h"
-#include "orchestrator/dds/farm.h"
 #include "orchestrator/core/farm_spec.h"
-#include "plant/common/files.h"
 #include "orchestrator/core/summary.h"
+#include "orchestrator/dds/farm.h"
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
+#include "plant/common/files.h"
 
 namespace phevsim {
 namespace {
@@ -134,8 +134,8 @@ ReproduceOutcome run_reproduce(const ReproduceRequest& request) {
     }
     outcome.report_path = absolute_normal_path(request.report_path);
     if (request.reduced && outcome.report_path == committed) {
-      throw Error(ErrorCode::kConfig, "reproduce: --reduced may not write the committed report " + committed +
-                                          " (it is the full run's)");
+      throw Error(ErrorCode::kConfig,
+                  "reproduce: --reduced may not write the committed report " + committed + " (it is the full run's)");
     }
   }
   check_python();
@@ -145,7 +145,8 @@ ReproduceOutcome run_reproduce(const ReproduceRequest& request) {
   if (farm.spec.group_size() == 0) {
     throw Error(ErrorCode::kConfig, farm_path + ": the paper farm needs one group per experiment");
   }
-  const std::string farm_dir = absolute_normal_path(request.out_dir.empty() ? farm.spec.output_directory() : request.out_dir);
+  const std::string farm_dir =
+      absolute_normal_path(request.out_dir.empty() ? farm.spec.output_directory() : request.out_dir);
   FarmRequest run;
   run.farm_path = farm_path;
   run.out_dir = farm_dir;
@@ -166,8 +167,9 @@ ReproduceOutcome run_reproduce(const ReproduceRequest& request) {
 
   char wall[32];
   std::snprintf(wall, sizeof wall, "%.1f", outcome.farm_wall_s);
-  std::vector<std::string> argv = {kPython, script, "--farm-dir", farm_dir, "--out", outcome.report_path,
-                                   "--figures", outcome.figures_dir, "--farm-wall-s", wall};
+  std::vector<std::string> argv = {
+      kPython,         script, "--farm-dir", farm_dir, "--out", outcome.report_path, "--figures", outcome.figures_dir,
+      "--farm-wall-s", wall};
   // The script reads Table 2's statistics of our cycles from `phevsim cycle stats`.
   std::error_code ec;
   const std::string self = std::filesystem::read_symlink("/proc/self/exe", ec).string();
@@ -201,8 +203,8 @@ int reproduce_command(const std::vector<std::string>& args) {
   if (!parse_reproduce_args(args, &request)) return exit_code(ExitStatus::kOk);
   const ReproduceOutcome outcome = run_reproduce(request);
   if (!request.quiet) {
-    std::printf("reproduce: %zu scenarios done, %zu failed; farm %.1f s, report %.1f s\n", outcome.done,
-                outcome.failed, outcome.farm_wall_s, outcome.report_wall_s);
+    std::printf("reproduce: %zu scenarios done, %zu failed; farm %.1f s, report %.1f s\n", outcome.done, outcome.failed,
+                outcome.farm_wall_s, outcome.report_wall_s);
     std::printf("table:   %s\nreport:  %s\nfigures: %s\n", outcome.table_path.c_str(), outcome.report_path.c_str(),
                 outcome.figures_dir.c_str());
   }

@@ -80,8 +80,8 @@ CsvTable read_csv(const std::string& path, const std::vector<std::string>& numer
     const auto cells = split(line);
     const std::string where = path + ":" + std::to_string(line_number) + ": ";
     if (cells.size() < table.header.size()) {
-      throw Error(ErrorCode::kInput, where + "expected " + std::to_string(table.header.size()) +
-                                         " columns, found " + std::to_string(cells.size()));
+      throw Error(ErrorCode::kInput, where + "expected " + std::to_string(table.header.size()) + " columns, found " +
+                                         std::to_string(cells.size()));
     }
     std::vector<double> row(table.header.size(), std::nan(""));
     for (size_t j = 0; j < table.header.size(); ++j) {
@@ -91,8 +91,8 @@ CsvTable read_csv(const std::string& path, const std::vector<std::string>& numer
       const double v = std::strtod(begin, &end);
       while (end && (*end == ' ' || *end == '\t')) ++end;
       if (cells[j].empty() || end == begin || *end != '\0' || !std::isfinite(v)) {
-        throw Error(ErrorCode::kInput, where + "column '" + table.header[j] + "': '" + cells[j] +
-                                           "' is not a finite number");
+        throw Error(ErrorCode::kInput,
+                    where + "column '" + table.header[j] + "': '" + cells[j] + "' is not a finite number");
       }
       row[j] = v;
     }
@@ -150,9 +150,9 @@ CsvGrid read_grid(const std::string& path, const std::string& row_axis_column, c
   }
   for (size_t k = 0; k < nx * ny; ++k) {
     if (g.row_of[k] == kNoRow) {
-      throw Error(ErrorCode::kInput, path + ": incomplete grid: no row for " + point(g.row_axis[k / ny], g.column_axis[k % ny]) +
-                                         " (the map must hold every " + row_axis_column + " x " + column_axis_column +
-                                         " pair)");
+      throw Error(ErrorCode::kInput,
+                  path + ": incomplete grid: no row for " + point(g.row_axis[k / ny], g.column_axis[k % ny]) +
+                      " (the map must hold every " + row_axis_column + " x " + column_axis_column + " pair)");
     }
   }
   return g;

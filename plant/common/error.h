@@ -14,13 +14,13 @@ namespace phevsim {
 // compares them and produces each status with a real command).
 enum class ExitStatus : int {
   kOk = 0,
-  kConfig = 2,            // the command line or a configuration file is wrong
-  kInput = 3,             // an input data file is wrong
-  kIo = 4,                // an output file could not be written
-  kRunFailed = 5,         // a run failed: the cycle not followed, a service lost, could not run
-  kScenariosFailed = 6,   // a farm ran, but some of its scenarios failed (see its table)
-  kNothingSeen = 7,       // `monitor --once`: no running scenario seen in time
-  kInternal = 70,         // an internal error of phevsim (a bug: please report it)
+  kConfig = 2,           // the command line or a configuration file is wrong
+  kInput = 3,            // an input data file is wrong
+  kIo = 4,               // an output file could not be written
+  kRunFailed = 5,        // a run failed: the cycle not followed, a service lost, could not run
+  kScenariosFailed = 6,  // a farm ran, but some of its scenarios failed (see its table)
+  kNothingSeen = 7,      // `monitor --once`: no running scenario seen in time
+  kInternal = 70,        // an internal error of phevsim (a bug: please report it)
 };
 
 struct ExitStatusRow {
@@ -44,9 +44,9 @@ inline constexpr int exit_code(ExitStatus s) { return static_cast<int>(s); }
 
 // What kind of failure; the command line exits with the status of the same name.
 enum class ErrorCode {
-  kConfig = exit_code(ExitStatus::kConfig),    // the command line or a configuration file is wrong
-  kInput = exit_code(ExitStatus::kInput),      // an input data file (cycle, map, table) is wrong
-  kIo = exit_code(ExitStatus::kIo),            // a file could not be written
+  kConfig = exit_code(ExitStatus::kConfig),      // the command line or a configuration file is wrong
+  kInput = exit_code(ExitStatus::kInput),        // an input data file (cycle, map, table) is wrong
+  kIo = exit_code(ExitStatus::kIo),              // a file could not be written
   kRuntime = exit_code(ExitStatus::kRunFailed),  // a simulation could not go on
 };
 

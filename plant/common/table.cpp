@@ -15,9 +15,8 @@ void check_increasing(const std::vector<double>& v, const char* what, const char
   for (size_t i = 1; i < v.size(); ++i) {
     if (!(v[i] > v[i - 1])) {
       throw Error(ErrorCode::kInput, std::string(what) + ": axis " + axis +
-                                         " must be strictly increasing (breakpoint " + std::to_string(i) +
-                                         ": " + std::to_string(v[i]) + " after " + std::to_string(v[i - 1]) +
-                                         ")");
+                                         " must be strictly increasing (breakpoint " + std::to_string(i) + ": " +
+                                         std::to_string(v[i]) + " after " + std::to_string(v[i - 1]) + ")");
     }
   }
 }
@@ -42,8 +41,7 @@ void locate(const std::vector<double>& grid, double v, int* index, double* weigh
   *weight = (v - grid[i]) / (grid[i + 1] - grid[i]);
 }
 
-Table1D::Table1D(std::vector<double> x, std::vector<double> y, const char* what)
-    : x_(std::move(x)), y_(std::move(y)) {
+Table1D::Table1D(std::vector<double> x, std::vector<double> y, const char* what) : x_(std::move(x)), y_(std::move(y)) {
   check_increasing(x_, what, "x");
   if (x_.size() != y_.size()) throw Error(ErrorCode::kInput, std::string(what) + ": x and y sizes differ");
 }

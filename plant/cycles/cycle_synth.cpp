@@ -47,8 +47,8 @@ constexpr double kGradeStepsPerFrac = 1e7;
 
 // Two source driving periods joined without a stop meet at this fraction of the lower
 // of their mean driving speeds (a quarter: low enough to keep most of the creeping of
-// congested micro-trips, whose removal at one half made Tehran 2's 7.9 km/h unreachable): the first is cut after it last falls to that speed, the
-// second from where it first reaches it. In traffic this is a slow-down that does not
+// congested micro-trips, whose removal at one half made Tehran 2's 7.9 km/h unreachable): the first is cut after it
+// last falls to that speed, the second from where it first reaches it. In traffic this is a slow-down that does not
 // come to a halt; the speed step at the joint is no larger than a step of either source.
 constexpr double kRollingJoinFraction = 0.25;
 
@@ -161,11 +161,11 @@ struct Candidate {
 struct Evaluation {
   bool feasible = false;
   double cost = std::numeric_limits<double>::infinity();
-  std::string why_infeasible;  // what failed, with figures
-  std::string failure_kind;    // the same without figures, to count the commonest
+  std::string why_infeasible;     // what failed, with figures
+  std::string failure_kind;       // the same without figures, to count the commonest
   std::vector<double> speed_mps;  // total_time_s + 1 samples
-  double speed_scale = 1;       // all driving periods but the one with the top speed
-  double peak_speed_scale = 1;  // the driving period with the top speed
+  double speed_scale = 1;         // all driving periods but the one with the top speed
+  double peak_speed_scale = 1;    // the driving period with the top speed
   double time_scale = 1;
   double max_speed_kmh = 0;
 };
@@ -316,8 +316,8 @@ class Synthesizer {
     e.time_scale = static_cast<double>(driving_samples_) / raw_driving;
     if (std::fabs(std::log(e.time_scale)) > std::log1p(kMaxTimeScaleDeviation)) {
       e.failure_kind = "the micro-trips' driving time needs a time scale beyond ±10 %";
-      e.why_infeasible = "driving time " + std::to_string(raw_driving) + " s of the micro-trips needs a time scale of " +
-                         number(e.time_scale);
+      e.why_infeasible = "driving time " + std::to_string(raw_driving) +
+                         " s of the micro-trips needs a time scale of " + number(e.time_scale);
       return e;
     }
     const std::vector<int> run_lengths = split_proportionally(driving_samples_ - targets_.stops, lengths, 0);
@@ -353,9 +353,10 @@ class Synthesizer {
     // Speed scales. With one driving period, one scale for the distance. With more, the
     // period holding the top speed is scaled to the max speed exactly and all others by
     // one common scale for the distance; stops separate them, so no joint sees two scales.
-    const size_t peak = static_cast<size_t>(
-        std::max_element(spans.begin(), spans.end(), [](const Span& a, const Span& b) { return a.max_mps < b.max_mps; }) -
-        spans.begin());
+    const size_t peak =
+        static_cast<size_t>(std::max_element(spans.begin(), spans.end(),
+                                             [](const Span& a, const Span& b) { return a.max_mps < b.max_mps; }) -
+                            spans.begin());
     const double target_max_mps = targets_.max_speed_kmh / units::kKmhPerMps;
     if (spans.size() == 1) {
       e.speed_scale = e.peak_speed_scale = targets_.distance_m / raw_distance_m;
@@ -438,15 +439,17 @@ void add_altitude_profile(const std::vector<double>& speed_mps, double rms_grade
   std::mt19937_64 rng(seq);
   std::array<double, kHillComponents> wavenumber_per_m{}, amp{}, phi{};
   for (int k = 0; k < kHillComponents; ++k) {
-    wavenumber_per_m[k] = 2.0 * units::kPi / std::exp(uniform_real(rng, std::log(kShortestHillWavelength_m),
-                                                                     std::log(kLongestHillWavelength_m)));
+    wavenumber_per_m[k] =
+        2.0 * units::kPi /
+        std::exp(uniform_real(rng, std::log(kShortestHillWavelength_m), std::log(kLongestHillWavelength_m)));
     amp[k] = uniform_real(rng, kMinHillAmplitude, kMaxHillAmplitude);
     phi[k] = uniform_real(rng, 0.0, 2.0 * units::kPi);
   }
   // Altitude = integral of grade sum a_k cos(w_k x + phi_k) over distance x.
   const auto unscaled_altitude_m = [&](double x_m) {
     double h = 0;
-    for (int k = 0; k < kHillComponents; ++k) h += amp[k] / wavenumber_per_m[k] * std::sin(wavenumber_per_m[k] * x_m + phi[k]);
+    for (int k = 0; k < kHillComponents; ++k)
+      h += amp[k] / wavenumber_per_m[k] * std::sin(wavenumber_per_m[k] * x_m + phi[k]);
     return h;
   };
   const double h0 = unscaled_altitude_m(0.0);
@@ -504,10 +507,14 @@ MicroTripClass classify_micro_trip(double mean_driving_speed_kmh) {
 
 const char* micro_trip_class_name(MicroTripClass c) {
   switch (c) {
-    case MicroTripClass::kCongested: return "congested";
-    case MicroTripClass::kUrban: return "urban";
-    case MicroTripClass::kSuburban: return "suburban";
-    case MicroTripClass::kFast: return "fast";
+    case MicroTripClass::kCongested:
+      return "congested";
+    case MicroTripClass::kUrban:
+      return "urban";
+    case MicroTripClass::kSuburban:
+      return "suburban";
+    case MicroTripClass::kFast:
+      return "fast";
   }
   return "?";
 }
@@ -610,9 +617,9 @@ void validate_synth_targets(const SynthTargets& t) {
   };
   if (t.average_speed_kmh) {
     require(agrees(*t.average_speed_kmh, average_kmh),
-            "average speed " + number(*t.average_speed_kmh) + " km/h contradicts distance / total time = " +
-                number(t.distance_m / units::kMetresPerKm) + " km / " + number(t.total_time_s) + " s = " +
-                number(average_kmh) + " km/h; allowed: within 5 % of it");
+            "average speed " + number(*t.average_speed_kmh) +
+                " km/h contradicts distance / total time = " + number(t.distance_m / units::kMetresPerKm) + " km / " +
+                number(t.total_time_s) + " s = " + number(average_kmh) + " km/h; allowed: within 5 % of it");
   }
   if (t.average_driving_speed_kmh) {
     require(agrees(*t.average_driving_speed_kmh, average_driving_kmh),
@@ -687,9 +694,8 @@ SynthResult synthesize_cycle(const std::vector<DriveCycle>& sources, const Synth
       commonest = f.second + ", in " + std::to_string(f.first) + " of " + std::to_string(kWalkCandidates) + " walks";
     }
   }
-  const double max_speed_error = best_eval.feasible ? std::fabs(best_eval.max_speed_kmh - targets.max_speed_kmh) /
-                                                          targets.max_speed_kmh
-                                                    : 1.0;
+  const double max_speed_error =
+      best_eval.feasible ? std::fabs(best_eval.max_speed_kmh - targets.max_speed_kmh) / targets.max_speed_kmh : 1.0;
   if (!best_eval.feasible || max_speed_error > kSynthTolerance) {
     throw Error(ErrorCode::kConfig,
                 "cycle synth: no sequence of the sources' micro-trips meets the targets within 5 % (" +
@@ -729,8 +735,8 @@ std::string synth_cycle_csv(const SynthResult& result, const std::vector<std::st
   const DriveCycle& c = result.cycle;
   char buffer[128];
   for (size_t i = 0; i < c.time_s.size(); ++i) {
-    std::snprintf(buffer, sizeof buffer, "%.0f,%.4f,%.6f,%.7f,%.3f\n", c.time_s[i], kmh(c.speed_mps[i]),
-                  c.speed_mps[i], c.grade_frac[i], result.altitude_m[i]);
+    std::snprintf(buffer, sizeof buffer, "%.0f,%.4f,%.6f,%.7f,%.3f\n", c.time_s[i], kmh(c.speed_mps[i]), c.speed_mps[i],
+                  c.grade_frac[i], result.altitude_m[i]);
     out += buffer;
   }
   return out;

@@ -34,13 +34,13 @@ const char* micro_trip_class_name(MicroTripClass c);
 // One micro-trip of a source cycle, at 1 Hz: a stop period (standing samples), then a
 // driving period (moving samples, all >= 0.1 km/h) until the next standing sample.
 struct MicroTrip {
-  std::string source;             // name of the source cycle
-  int index = 0;                  // 0-based position among its source's micro-trips
-  int stop_samples = 0;           // standing samples before the driving period (0 if the source starts moving)
-  int following_stop_samples = 0; // standing samples after it (the stop that ends it), >= 1
+  std::string source;                     // name of the source cycle
+  int index = 0;                          // 0-based position among its source's micro-trips
+  int stop_samples = 0;                   // standing samples before the driving period (0 if the source starts moving)
+  int following_stop_samples = 0;         // standing samples after it (the stop that ends it), >= 1
   std::vector<double> driving_speed_mps;  // the moving samples, 1 s apart
-  double distance_m = 0;          // trapezoidal, from the last standing sample to the next one
-  double mean_driving_speed_kmh = 0;  // distance / moving samples
+  double distance_m = 0;                  // trapezoidal, from the last standing sample to the next one
+  double mean_driving_speed_kmh = 0;      // distance / moving samples
   double max_speed_kmh = 0;
   MicroTripClass micro_trip_class = MicroTripClass::kUrban;
 };
@@ -103,9 +103,9 @@ constexpr double kMaxHillinessRmsGradePct = 10.0;
 void validate_synth_targets(const SynthTargets& targets);
 
 struct SynthResult {
-  DriveCycle cycle;     // 1 Hz, starts and ends at rest, grade_frac from the altitude profile
+  DriveCycle cycle;                // 1 Hz, starts and ends at rest, grade_frac from the altitude profile
   std::vector<double> altitude_m;  // altitude of each sample relative to the start
-  CycleStats achieved;  // cycle_stats(cycle)
+  CycleStats achieved;             // cycle_stats(cycle)
   double rms_grade_pct = 0;        // achieved RMS grade over distance
   double speed_scale = 1;          // factor on the source speeds of all driving periods but the fastest
   double peak_speed_scale = 1;     // factor on the driving period holding the max speed (= speed_scale
@@ -113,7 +113,7 @@ struct SynthResult {
   double time_scale = 1;           // driving samples after / before resampling in time
   int source_micro_trips = 0;      // source micro-trips chained (>= stops; the rest joined rolling)
   std::array<int, kMicroTripClassCount> class_counts{};  // of those, per class
-  AccelerationRange sources_acceleration;  // bound the cycle stays within
+  AccelerationRange sources_acceleration;                // bound the cycle stays within
 };
 
 // Builds a cycle meeting `targets` from the micro-trips of `sources` (precondition:

@@ -35,9 +35,7 @@ std::string where(const CsvTable& table, size_t row) {
 }
 
 // Distance of one interval of a piecewise-linear speed trace (exact), in m.
-double interval_distance_m(double dt_s, double v0_mps, double v1_mps) {
-  return 0.5 * (v0_mps + v1_mps) * dt_s;
-}
+double interval_distance_m(double dt_s, double v0_mps, double v1_mps) { return 0.5 * (v0_mps + v1_mps) * dt_s; }
 
 std::string join_names(const std::vector<std::string>& names) {
   std::string out;
@@ -65,8 +63,7 @@ DriveCycle load_cycle_csv(const std::string& path) {
                                        join_names(header_only.header) + ")");
   }
   if (!has("time_s")) {
-    throw Error(ErrorCode::kInput,
-                path + ": no 'time_s' column (columns: " + join_names(header_only.header) + ")");
+    throw Error(ErrorCode::kInput, path + ": no 'time_s' column (columns: " + join_names(header_only.header) + ")");
   }
 
   // Grade source, first present wins: a measured grade beats one derived from altitude.
@@ -135,14 +132,13 @@ DriveCycle load_cycle_csv(const std::string& path) {
     // change is ignored: GPS altitude drifts while standing and there is no run to divide by.
     for (size_t i = 1; i < rows; ++i) {
       if (is_standing(cycle.speed_mps[i - 1]) && is_standing(cycle.speed_mps[i])) continue;
-      const double run_m = interval_distance_m(cycle.time_s[i] - cycle.time_s[i - 1], cycle.speed_mps[i - 1],
-                                               cycle.speed_mps[i]);
+      const double run_m =
+          interval_distance_m(cycle.time_s[i] - cycle.time_s[i - 1], cycle.speed_mps[i - 1], cycle.speed_mps[i]);
       const double rise_m = table.rows[i][grade_col] - table.rows[i - 1][grade_col];
       const double grade_frac = rise_m / run_m;
       if (std::fabs(grade_frac) > kMaxGradeFrac) {
-        throw Error(ErrorCode::kInput, where(table, i) + grade_column + " changes by " + number(rise_m) +
-                                           " m over " + number(run_m) +
-                                           " m travelled since the previous row: a grade of " +
+        throw Error(ErrorCode::kInput, where(table, i) + grade_column + " changes by " + number(rise_m) + " m over " +
+                                           number(run_m) + " m travelled since the previous row: a grade of " +
                                            number(grade_frac) + ", beyond ±" + number(kMaxGradeFrac));
       }
       cycle.grade_frac[i] = grade_frac;
@@ -200,8 +196,7 @@ DriveCycle constant_speed_cycle(double speed_kmh, double duration_s, double ramp
     throw Error(ErrorCode::kInput, "constant-speed cycle: duration " + number(duration_s) + " s; allowed: > 0");
   }
   if (!std::isfinite(ramp_mps2) || ramp_mps2 <= 0.0) {
-    throw Error(ErrorCode::kInput,
-                "constant-speed cycle: ramp " + number(ramp_mps2) + " m/s^2; allowed: > 0");
+    throw Error(ErrorCode::kInput, "constant-speed cycle: ramp " + number(ramp_mps2) + " m/s^2; allowed: > 0");
   }
   const double speed_mps = speed_kmh / units::kKmhPerMps;
   const double ramp_end_s = speed_mps / ramp_mps2;
@@ -229,8 +224,9 @@ DriveCycle constant_speed_cycle(double speed_kmh, double duration_s, double ramp
 }
 
 DriveCycle repeat_cycle(const DriveCycle& cycle, int times) {
-  if (times < 1) throw Error(ErrorCode::kInput, "repeat of cycle '" + cycle.name + "': " +
-                                                   std::to_string(times) + " times; allowed: >= 1");
+  if (times < 1)
+    throw Error(ErrorCode::kInput,
+                "repeat of cycle '" + cycle.name + "': " + std::to_string(times) + " times; allowed: >= 1");
   const size_t n = cycle.time_s.size();
   if (n < 2) throw Error(ErrorCode::kInput, "repeat of cycle '" + cycle.name + "': needs at least 2 samples");
   const double duration_s = cycle.duration_s();
@@ -279,8 +275,7 @@ CycleStats cycle_stats(const DriveCycle& cycle) {
   }
   const double to_kmh = units::kSecondsPerHour / units::kMetresPerKm;
   stats.average_speed_kmh = stats.total_time_s > 0.0 ? stats.distance_m / stats.total_time_s * to_kmh : 0.0;
-  stats.average_driving_speed_kmh =
-      stats.driving_time_s > 0.0 ? stats.distance_m / stats.driving_time_s * to_kmh : 0.0;
+  stats.average_driving_speed_kmh = stats.driving_time_s > 0.0 ? stats.distance_m / stats.driving_time_s * to_kmh : 0.0;
   return stats;
 }
 

@@ -72,7 +72,7 @@ CycleStats cycle_stats(const DriveCycle& cycle);
 struct SampledCycle {
   std::string name;
   uint64_t step_ns = 0;
-  uint64_t steps = 0;  // number of steps to simulate: samples - 1
+  uint64_t steps = 0;              // number of steps to simulate: samples - 1
   std::vector<double> speed_mps;   // steps + 1 samples
   std::vector<double> grade_frac;  // steps + 1 samples
   std::vector<double> distance_m;  // cumulative distance of the trace at each sample

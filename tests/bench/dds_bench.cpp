@@ -7,6 +7,8 @@
 // The bare services are this binary started again with --bare-service=ROLE (caught
 // before main by a static initialiser, so Google Benchmark never sees it).
 #include <benchmark/benchmark.h>
+#include <sys/prctl.h>
+#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -17,9 +19,6 @@
 #include <map>
 #include <string>
 #include <vector>
-
-#include <sys/prctl.h>
-#include <sys/wait.h>
 
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/dds/dds_children.h"
@@ -55,7 +54,8 @@ void bare_ready(sv::Writer<dds::ServiceStatus>& status, dds::ServiceRole role) {
 void bare_plant(sv::Node& node) {
   auto& tick = node.reader<dds::TickPubSubType>(sv::topic::kTick, sv::TopicKind::kStep);
   auto& command = node.reader<dds::ControlCommandPubSubType>(sv::topic::kControlCommand, sv::TopicKind::kStep);
-  auto& measurement = node.writer<dds::VehicleMeasurementPubSubType>(sv::topic::kVehicleMeasurement, sv::TopicKind::kStep);
+  auto& measurement =
+      node.writer<dds::VehicleMeasurementPubSubType>(sv::topic::kVehicleMeasurement, sv::TopicKind::kStep);
   auto& done = node.writer<dds::StepDonePubSubType>(sv::topic::kStepDone, sv::TopicKind::kLog);
   auto& status = node.writer<dds::ServiceStatusPubSubType>(sv::topic::kServiceStatus, sv::TopicKind::kState);
   bool ready = false, have_tick = false, have_command = false;
@@ -68,8 +68,8 @@ void bare_plant(sv::Node& node) {
   d.scenario_id("bare");
   while (!sv::stop_requested()) {
     node.inbox().wait_for(std::chrono::milliseconds(kWait_ms));
-    if (!ready && measurement.matched_with(node.peer("controller")) >= 1 && done.matched_with(node.peer("orchestrator")) >= 1 &&
-        done.matched_with(node.peer("logger")) >= 1) {
+    if (!ready && measurement.matched_with(node.peer("controller")) >= 1 &&
+        done.matched_with(node.peer("orchestrator")) >= 1 && done.matched_with(node.peer("logger")) >= 1) {
       ready = true;
       bare_ready(status, dds::ROLE_PLANT);
     }
@@ -98,7 +98,8 @@ void bare_plant(sv::Node& node) {
 }
 
 void bare_controller(sv::Node& node) {
-  auto& measurement = node.reader<dds::VehicleMeasurementPubSubType>(sv::topic::kVehicleMeasurement, sv::TopicKind::kStep);
+  auto& measurement =
+      node.reader<dds::VehicleMeasurementPubSubType>(sv::topic::kVehicleMeasurement, sv::TopicKind::kStep);
   auto& command = node.writer<dds::ControlCommandPubSubType>(sv::topic::kControlCommand, sv::TopicKind::kStep);
   auto& status = node.writer<dds::ServiceStatusPubSubType>(sv::topic::kServiceStatus, sv::TopicKind::kState);
   bool ready = false;

@@ -82,8 +82,8 @@ FarmRate farm_rate(int scenarios, int monitors) {
   }
   DdsRunOptions options;
   options.domain_id = load_domain();
-  options.group = "load-bench-" + std::to_string(::getpid()) + "-" + std::to_string(scenarios) + "-" +
-                  std::to_string(monitors);
+  options.group =
+      "load-bench-" + std::to_string(::getpid()) + "-" + std::to_string(scenarios) + "-" + std::to_string(monitors);
   Clock::time_point first;
   options.progress_every = 1;
   options.progress = [&](uint64_t k) {
@@ -96,7 +96,8 @@ FarmRate farm_rate(int scenarios, int monitors) {
     options.check_services = [&] { return children.lost(); };
     run_over_dds(jobs, options);
     rate.elapsed_s = std::chrono::duration<double>(Clock::now() - first).count();
-    rate.scenario_steps_per_s = static_cast<double>(scenarios) * static_cast<double>(s.sampled.steps - 1) / rate.elapsed_s;
+    rate.scenario_steps_per_s =
+        static_cast<double>(scenarios) * static_cast<double>(s.sampled.steps - 1) / rate.elapsed_s;
   }
   std::filesystem::remove_all(dir);
   return rate;

@@ -1,12 +1,11 @@
 // Speed of the dynamic-programming optimum: WLTC at 1 s DP steps over the 0.1 s plant
-// route, at a 0.1 % SOC grid (the reference) and at DpSpec's default 0.02 %. The model build (plan_powertrain for
-// every control in every plant step) and the backward recursion are timed apart and
-// together. Compare only figures taken in the same run (docs/architecture.md §6).
+// route, at a 0.1 % SOC grid (the reference) and at DpSpec's default 0.02 %. The model build (plan_powertrain
+// for every control in every plant step) and the backward recursion are timed apart and together. Compare only figures
+// taken in the same run (docs/architecture.md §6).
 #include <benchmark/benchmark.h>
+#include <google/protobuf/text_format.h>
 
 #include <string>
-
-#include <google/protobuf/text_format.h>
 
 #include "controller/dp_optimizer.h"
 #include "orchestrator/core/config_loader.h"

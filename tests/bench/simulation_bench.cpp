@@ -11,7 +11,9 @@
 namespace phevsim {
 namespace {
 
-std::string scenario(const char* name) { return std::string(PHEVSIM_SOURCE_DIR) + "/orchestrator/data/scenarios/" + name; }
+std::string scenario(const char* name) {
+  return std::string(PHEVSIM_SOURCE_DIR) + "/orchestrator/data/scenarios/" + name;
+}
 
 // The plant and controller loop alone (no observer).
 void BM_WltcSteps(benchmark::State& state, const char* file) {
@@ -24,11 +26,12 @@ void BM_WltcSteps(benchmark::State& state, const char* file) {
     benchmark::DoNotOptimize(sim.state.battery.soc_frac);
   }
   state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(s.sampled.steps));
-  state.counters["ns_per_step"] = benchmark::Counter(
-      static_cast<double>(state.iterations() * s.sampled.steps), benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+  state.counters["ns_per_step"] = benchmark::Counter(static_cast<double>(state.iterations() * s.sampled.steps),
+                                                     benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
 BENCHMARK_CAPTURE(BM_WltcSteps, cdcs_from_90pct, "wltc_cdcs.pbtxt")->Unit(benchmark::kMillisecond);
-BENCHMARK_CAPTURE(BM_WltcSteps, cdcs_charge_sustaining_udds, "udds_charge_sustaining.pbtxt")->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_WltcSteps, cdcs_charge_sustaining_udds, "udds_charge_sustaining.pbtxt")
+    ->Unit(benchmark::kMillisecond);
 
 // With the summary observer, as `phevsim run --no-files` does.
 void BM_WltcWithSummary(benchmark::State& state) {

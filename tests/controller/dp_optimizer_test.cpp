@@ -2,12 +2,12 @@
 // boundary handling and grid convergence; the vehicle DP replayed in the forward plant.
 #include "controller/dp_optimizer.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <functional>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "controller/dp_manager.h"
 #include "plant/common/error.h"
@@ -84,8 +84,10 @@ TEST(DpCore, TwoModesMatchesBruteForceEnumeration) {
   // ... and from every other start on the grid too.
   for (double x0 = 0; x0 <= 10; x0 += 1) {
     const double bf = m.brute_force(x0, 5);
-    if (std::isfinite(bf)) EXPECT_DOUBLE_EQ(s.value_at(0, 0, x0), bf) << "x0 = " << x0;
-    else EXPECT_FALSE(std::isfinite(s.value_at(0, 0, x0))) << "x0 = " << x0;
+    if (std::isfinite(bf))
+      EXPECT_DOUBLE_EQ(s.value_at(0, 0, x0), bf) << "x0 = " << x0;
+    else
+      EXPECT_FALSE(std::isfinite(s.value_at(0, 0, x0))) << "x0 = " << x0;
   }
 }
 
@@ -102,8 +104,10 @@ TEST(DpCore, StartCostAndInfeasibleControlsMatchBruteForce) {
   const DpSolution s = solve_dp(m, grid(0, 6, 1), 3);
   for (double x0 = 0; x0 <= 6; x0 += 1) {
     const double bf = m.brute_force(x0, 3);
-    if (std::isfinite(bf)) EXPECT_NEAR(s.value_at(0, 0, x0), bf, 1e-12) << "x0 = " << x0;
-    else EXPECT_FALSE(std::isfinite(s.value_at(0, 0, x0))) << "x0 = " << x0;
+    if (std::isfinite(bf))
+      EXPECT_NEAR(s.value_at(0, 0, x0), bf, 1e-12) << "x0 = " << x0;
+    else
+      EXPECT_FALSE(std::isfinite(s.value_at(0, 0, x0))) << "x0 = " << x0;
   }
 }
 
@@ -165,7 +169,8 @@ Car make_car(const DriveCycle& cycle, double soc_pct, double ambient_C = 25, dou
   config::ScenarioSpec scenario;
   scenario.set_ambient_temperature_c(ambient_C);
   scenario.set_auxiliary_load_w(auxiliary_W);
-  c.params = make_vehicle_params(testing::load_vehicle_spec("outlander_phev_2019.pbtxt"), testing::vehicle_dir(), scenario);
+  c.params =
+      make_vehicle_params(testing::load_vehicle_spec("outlander_phev_2019.pbtxt"), testing::vehicle_dir(), scenario);
   c.route = sample_cycle(cycle, scenario.step_ns());
   c.battery = make_battery_state(c.params.battery, soc_pct, scenario.ambient_temperature_c(), 100);
   return c;
@@ -202,7 +207,8 @@ Replay replay(const Car& car, const DpManagerParams& params) {
   r.estimate = manager.estimate();
   // The temperature the (last) model assumed, for comparison with the plant's.
   std::vector<double> assumed;
-  for (std::size_t k = 0; k < manager.trip()->model->steps(); ++k) assumed.push_back(manager.trip()->model->temperature_K(k));
+  for (std::size_t k = 0; k < manager.trip()->model->steps(); ++k)
+    assumed.push_back(manager.trip()->model->temperature_K(k));
   r.temperature_K.insert(r.temperature_K.end(), assumed.begin(), assumed.end());
   return r;
 }
@@ -246,7 +252,8 @@ TEST(DpVehicle, LandsOnItsTargetInTheColdAndInTheHeat) {
     const std::size_t n = r.temperature_K.size() / 2;  // plant, then model
     ASSERT_EQ(2 * n, r.temperature_K.size());
     double worst_K = 0;
-    for (std::size_t k = 0; k < n; ++k) worst_K = std::max(worst_K, std::fabs(r.temperature_K[k] - r.temperature_K[n + k]));
+    for (std::size_t k = 0; k < n; ++k)
+      worst_K = std::max(worst_K, std::fabs(r.temperature_K[k] - r.temperature_K[n + k]));
     EXPECT_LT(worst_K, kTemperatureAgreement_K) << ambient_C;
     // The battery's temperature did move (else the check above says nothing).
     EXPECT_GT(std::fabs(r.final_temperature_K - r.temperature_K.front()), kTemperatureAgreement_K) << ambient_C;

@@ -171,7 +171,6 @@ TEST(PowerSplit, EfficientTorqueIsEfficient) {
   }
 }
 
-
 // What deliver() says is what advance() does: the same plan_powertrain(), the same
 // battery-limit cuts. Steady cruising and braking, so that the speed within the step
 // stays close to the planned one.
@@ -258,8 +257,8 @@ TEST(PowerSplit, ChoiceFallsBackToAModeThatMeetsTheDemandInTheCold) {
   f.scenario.set_initial_soc_pct(14);
   f.scenario.set_ambient_temperature_c(-10);
   f.scenario.set_auxiliary_load_w(3000);
-  f.params = make_vehicle_params(testing::load_vehicle_spec("outlander_phev_2019.pbtxt"), testing::vehicle_dir(),
-                                 f.scenario);
+  f.params =
+      make_vehicle_params(testing::load_vehicle_spec("outlander_phev_2019.pbtxt"), testing::vehicle_dir(), f.scenario);
   f.state = make_vehicle_state(f.params, f.scenario);
   PowerSplit split(f.params);
   const EquivalenceCost cost{2.5, 1.0};
@@ -284,7 +283,8 @@ TEST(PowerSplit, ChoiceFallsBackToAModeThatMeetsTheDemandInTheCold) {
         const StepRecord r = advance(f.params, s, kClock, m, c.command);
         const double delivered_short_N = std::max(0.0, m.wheel_force_demand_N - r.wheel_force_N);
         if (c.found) {
-          EXPECT_LE(delivered_short_N, kSplitShortfallTolerance_N) << mode_name(asked) << " " << speed << " km/h " << power;
+          EXPECT_LE(delivered_short_N, kSplitShortfallTolerance_N)
+              << mode_name(asked) << " " << speed << " km/h " << power;
         } else {
           // Nothing meets it: the closest of all modes' candidates.
           EXPECT_LE(c.shortfall_N, best_shortfall_N + 1e-6) << mode_name(asked) << " " << speed << " km/h " << power;

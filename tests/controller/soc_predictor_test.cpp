@@ -3,12 +3,12 @@
 // tests/orchestrator/studies/predictor_dataset_test.cpp.
 #include "controller/soc_predictor.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-
-#include <gtest/gtest.h>
 
 #include "plant/common/error.h"
 #include "support/temp_dir.h"
@@ -77,7 +77,8 @@ TEST(RouteFeatureIndex, SubRangesMatchBruteForce) {
   const SampledCycle c = sample_cycle(cycle, kStepNs);
   const RouteFeatureIndex index(c);
   const double dt_s = 0.1;
-  const uint64_t ranges[][2] = {{0, 1}, {17, 17}, {100, 1234}, {555, c.steps}, {0, c.steps / 2}, {c.steps - 3, c.steps}};
+  const uint64_t ranges[][2] = {{0, 1},         {17, 17},         {100, 1234},
+                                {555, c.steps}, {0, c.steps / 2}, {c.steps - 3, c.steps}};
   for (const auto& range : ranges) {
     const uint64_t from = range[0], to = range[1];
     double distance = 0, max_speed = c.speed_mps[from], stops = 0, stop_time = 0, pke = 0, a2 = 0, gain = 0, loss = 0;
@@ -147,11 +148,10 @@ TEST(SocPredictor, CorruptFilesAreInputErrorsNamingThem) {
   // A truncated copy, a copy with a flipped middle, and a text file.
   std::string flipped = bytes;
   for (size_t i = bytes.size() / 3; i < bytes.size() / 3 + 64; ++i) flipped[i] = static_cast<char>(~flipped[i]);
-  const std::pair<std::string, std::string> files[] = {
-      {"truncated.pt", bytes.substr(0, bytes.size() / 2)},
-      {"flipped.pt", flipped},
-      {"text.pt", "this is not a model\n"},
-      {"empty.pt", ""}};
+  const std::pair<std::string, std::string> files[] = {{"truncated.pt", bytes.substr(0, bytes.size() / 2)},
+                                                       {"flipped.pt", flipped},
+                                                       {"text.pt", "this is not a model\n"},
+                                                       {"empty.pt", ""}};
   for (const auto& [name, content] : files) {
     const std::string path = dir.file(name);
     std::ofstream(path, std::ios::binary) << content;

@@ -13,22 +13,17 @@
 //   ControlCommand(k): mode equals the trace's mode at step k+1 (the mode the plant
 //     delivered with that command) for at least --min-mode-agreement of the steps.
 // Prints `foreign: ...` lines on stderr; exit status 0 when everything holds.
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
+#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
+#include <fastrtps/utils/IPLocator.h>
+
 #include <algorithm>
-#include <cstdint>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
+#include <cstdint>
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
-#include <iostream>
-#include <map>
-#include <memory>
-#include <mutex>
-#include <sstream>
-#include <string>
-#include <vector>
-
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
@@ -37,9 +32,14 @@
 #include <fastdds/dds/subscriber/Subscriber.hpp>
 #include <fastdds/dds/topic/Topic.hpp>
 #include <fastdds/dds/topic/TypeSupport.hpp>
-#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
-#include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
-#include <fastrtps/utils/IPLocator.h>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <sstream>
+#include <string>
+#include <vector>
 
 #include "phevsim_ddsPubSubTypes.h"
 
@@ -149,7 +149,8 @@ std::map<uint64_t, TraceRow> read_trace(const std::string& path) {
     std::vector<std::string> cells;
     std::stringstream row(line);
     for (std::string cell; std::getline(row, cell, ',');) cells.push_back(cell);
-    if (cells.size() != names.size()) throw std::runtime_error(path + ": a row of " + std::to_string(cells.size()) + " cells");
+    if (cells.size() != names.size())
+      throw std::runtime_error(path + ": a row of " + std::to_string(cells.size()) + " cells");
     rows[std::stoull(cells[step])] = TraceRow{std::stod(cells[speed]), std::stod(cells[soc]), cells[mode]};
   }
   return rows;
@@ -173,7 +174,8 @@ int run(const Options& o) {
   measurement_type.register_type(participant);
   command_type.register_type(participant);
   summary_type.register_type(participant);
-  auto* measurement_topic = participant->create_topic(kMeasurementTopic, measurement_type.get_type_name(), edds::TOPIC_QOS_DEFAULT);
+  auto* measurement_topic =
+      participant->create_topic(kMeasurementTopic, measurement_type.get_type_name(), edds::TOPIC_QOS_DEFAULT);
   auto* command_topic = participant->create_topic(kCommandTopic, command_type.get_type_name(), edds::TOPIC_QOS_DEFAULT);
   auto* summary_topic = participant->create_topic(kSummaryTopic, summary_type.get_type_name(), edds::TOPIC_QOS_DEFAULT);
   std::mutex mutex;
@@ -190,7 +192,8 @@ int run(const Options& o) {
   bool got_summary = false;
   {
     std::unique_lock<std::mutex> lock(mutex);
-    got_summary = cv.wait_for(lock, std::chrono::duration<double>(o.timeout_s), [&] { return !summaries.samples.empty(); });
+    got_summary =
+        cv.wait_for(lock, std::chrono::duration<double>(o.timeout_s), [&] { return !summaries.samples.empty(); });
   }
   // Entities gone: no callback touches the vectors below any more.
   participant->delete_contained_entities();
@@ -223,8 +226,8 @@ int run(const Options& o) {
     }
     ++compared;
     if (!same_printed(m.speed_mps() * kKmhPerMps, row->second.speed_kmh, kSpeedPrintedRelativeTolerance)) {
-      fail("step " + std::to_string(m.k()) + ": speed " + std::to_string(m.speed_mps() * kKmhPerMps) +
-           " km/h, trace " + std::to_string(row->second.speed_kmh));
+      fail("step " + std::to_string(m.k()) + ": speed " + std::to_string(m.speed_mps() * kKmhPerMps) + " km/h, trace " +
+           std::to_string(row->second.speed_kmh));
     }
     if (!same_printed(m.soc_pct(), row->second.soc_pct, kSocPrintedRelativeTolerance)) {
       fail("step " + std::to_string(m.k()) + ": SOC " + std::to_string(m.soc_pct()) + " %, trace " +
@@ -248,8 +251,9 @@ int run(const Options& o) {
     modes_agree += row->second.mode == mode_name(c.mode()) ? 1 : 0;
   }
   const double agreement = commands_compared > 0 ? static_cast<double>(modes_agree) / commands_compared : 0;
-  std::fprintf(stderr, "foreign: %llu measurements compared, %llu commands compared, command mode = trace mode in %.4f\n",
-               static_cast<unsigned long long>(compared), static_cast<unsigned long long>(commands_compared), agreement);
+  std::fprintf(
+      stderr, "foreign: %llu measurements compared, %llu commands compared, command mode = trace mode in %.4f\n",
+      static_cast<unsigned long long>(compared), static_cast<unsigned long long>(commands_compared), agreement);
   if (received < kMinReceivedFraction * steps) fail("only " + std::to_string(received) + " measurements received");
   // A foreign reader never slows the run: it misses what was published before it
   // matched (volatile topics), and when it falls behind, samples the writer's
@@ -258,7 +262,8 @@ int run(const Options& o) {
   // trace (above), most of them, and the run's last step (reliable KEEP_LAST
   // always delivers the latest sample).
   if (commands_compared == 0) fail("no command received");
-  if (commands_compared < kMinReceivedFraction * steps) fail("only " + std::to_string(commands_compared) + " commands received");
+  if (commands_compared < kMinReceivedFraction * steps)
+    fail("only " + std::to_string(commands_compared) + " commands received");
   if (commands_compared > 0 && last_command_k + 1 != steps) {
     fail("the last command received is of step " + std::to_string(last_command_k) + "; the run has " +
          std::to_string(steps) + " steps");
@@ -280,11 +285,16 @@ int main(int argc, char** argv) {
       return 2;
     }
     const std::string v = argv[++i];
-    if (a == "--domain") o.domain = std::atoi(v.c_str());
-    else if (a == "--partition") o.partition = v;
-    else if (a == "--trace") o.trace = v;
-    else if (a == "--timeout") o.timeout_s = std::atof(v.c_str());
-    else if (a == "--min-mode-agreement") o.min_mode_agreement = std::atof(v.c_str());
+    if (a == "--domain")
+      o.domain = std::atoi(v.c_str());
+    else if (a == "--partition")
+      o.partition = v;
+    else if (a == "--trace")
+      o.trace = v;
+    else if (a == "--timeout")
+      o.timeout_s = std::atof(v.c_str());
+    else if (a == "--min-mode-agreement")
+      o.min_mode_agreement = std::atof(v.c_str());
     else {
       std::cerr << "foreign: unknown option " << a << "\n";
       return 2;

@@ -13,8 +13,8 @@
 
 #include "plant/common/csv.h"
 #include "plant/common/error.h"
-#include "vehicle.pb.h"
 #include "plant/common/units.h"
+#include "vehicle.pb.h"
 
 namespace phevsim {
 namespace {
@@ -55,8 +55,8 @@ struct CellRow {
   double r0_ohm, r1_ohm, tau1_s, capacity_Ah;
 };
 CellRow cell_row(double soc, double temperature_K) {
-  const CsvTable t = read_csv(cells_dir() + "/" + kCellTable,
-                              {"soc", "temperature_K", "r0_ohm", "r1_ohm", "tau1_s", "capacity_Ah"});
+  const CsvTable t =
+      read_csv(cells_dir() + "/" + kCellTable, {"soc", "temperature_K", "r0_ohm", "r1_ohm", "tau1_s", "capacity_Ah"});
   for (const auto& r : t.rows) {
     if (r[t.column("soc")] == soc && r[t.column("temperature_K")] == temperature_K) {
       return {r[t.column("r0_ohm")], r[t.column("r1_ohm")], r[t.column("tau1_s")], r[t.column("capacity_Ah")]};
@@ -357,8 +357,8 @@ TEST(Battery, CycleCapacityLossFollowsWangLaw) {
   }
   // Wang's A is the Ah of their 2.2 Ah A123 cell: the same equivalent full cycles on ours.
   const double cycle_Ah = 0.5 * abs_Ah * 2.2 / kCellCapacity_Ah;
-  const double expected_loss_pct = 31630.0 * std::exp(-31500.0 / (kGasConstant_J_per_molK * t_K)) *
-                                   std::pow(cycle_Ah, 0.55);
+  const double expected_loss_pct =
+      31630.0 * std::exp(-31500.0 / (kGasConstant_J_per_molK * t_K)) * std::pow(cycle_Ah, 0.55);
   const double loss_pct = 100.0 - soh_capacity_pct(s);
   EXPECT_NEAR(loss_pct, expected_loss_pct, 0.01 * expected_loss_pct);
   EXPECT_NEAR(s.resistance_factor - 1.0, spec.resistance_growth_per_capacity_loss() * loss_pct / 100.0,

@@ -12,9 +12,9 @@
 #include <string>
 
 #include "plant/common/error.h"
+#include "plant/common/units.h"
 #include "support/vehicle_files.h"
 #include "vehicle.pb.h"
-#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {
@@ -175,8 +175,8 @@ TEST(ElectricMachine, OneQuadrantMapIsMirroredWithTheSameEfficiency) {
                                      "0,0,0.9\n0,10,0.9\n0,20,0.9\n"
                                      "1000,0,0.9\n1000,10,0.9\n1000,20,0.9\n"
                                      "2000,0,0.9\n2000,10,0.9\n2000,20,0.9\n");
-  const std::string lim = write_temp("machine_one_quadrant_limits.csv",
-                                     "speed_rpm,max_torque_Nm,min_torque_Nm\n0,20,-20\n2000,20,-20\n");
+  const std::string lim =
+      write_temp("machine_one_quadrant_limits.csv", "speed_rpm,max_torque_Nm,min_torque_Nm\n0,20,-20\n2000,20,-20\n");
   config::ElectricMachineSpec spec;
   spec.set_map_file(map);
   spec.set_limits_file(lim);
@@ -191,8 +191,8 @@ TEST(ElectricMachine, LimitsOutsideTheMapAreRejected) {
   const std::string map = write_temp("machine_small.csv",
                                      "speed_rpm,torque_Nm,efficiency\n"
                                      "0,-10,0.9\n0,0,0.9\n0,10,0.9\n2000,-10,0.9\n2000,0,0.9\n2000,10,0.9\n");
-  const std::string lim = write_temp("machine_small_limits.csv",
-                                     "speed_rpm,max_torque_Nm,min_torque_Nm\n0,50,-10\n2000,50,-10\n");
+  const std::string lim =
+      write_temp("machine_small_limits.csv", "speed_rpm,max_torque_Nm,min_torque_Nm\n0,50,-10\n2000,50,-10\n");
   config::ElectricMachineSpec spec;
   spec.set_map_file(map);
   spec.set_limits_file(lim);

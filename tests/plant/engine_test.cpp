@@ -11,11 +11,11 @@
 #include <sstream>
 #include <string>
 
-#include "plant/electric_machine.h"
 #include "plant/common/error.h"
+#include "plant/common/units.h"
+#include "plant/electric_machine.h"
 #include "support/vehicle_files.h"
 #include "vehicle.pb.h"
-#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {

@@ -2,15 +2,15 @@
 // driver following a trace, and the per-step energy bookkeeping.
 #include "plant/vehicle.h"
 
-#include <cmath>
-
 #include <google/protobuf/text_format.h>
 #include <gtest/gtest.h>
 
+#include <cmath>
+
+#include "plant/common/units.h"
 #include "scenario.pb.h"
 #include "support/vehicle_files.h"
 #include "vehicle.pb.h"
-#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {
@@ -55,9 +55,10 @@ TEST(Vehicle, CoastDownDecelerationMatchesTheCoefficients) {
   while (s.speed_mps > 10 / units::kKmhPerMps) {
     const double v0 = s.speed_mps;
     const StepRecord r = advance(f.params, s, testing::step_clock(kStep_ns), coasting(f.params, s), Command{});
-    const double expected = -(cd.f0_n() + cd.f1_n_per_mps() * v0 + cd.f2_n_per_mps2() * v0 * v0) /
-                            f.params.equivalent_mass_kg;
-    ASSERT_NEAR(r.acceleration_mps2, expected, 1e-3 * std::fabs(expected)) << "at " << v0 * units::kKmhPerMps << " km/h";
+    const double expected =
+        -(cd.f0_n() + cd.f1_n_per_mps() * v0 + cd.f2_n_per_mps2() * v0 * v0) / f.params.equivalent_mass_kg;
+    ASSERT_NEAR(r.acceleration_mps2, expected, 1e-3 * std::fabs(expected))
+        << "at " << v0 * units::kKmhPerMps << " km/h";
     ++checked;
   }
   EXPECT_GT(checked, 100);

@@ -2,17 +2,17 @@
 // accepts what the real controllers send and refuses what no sane writer sends.
 #include "services/convert.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstring>
 #include <limits>
 
-#include <gtest/gtest.h>
-
 #include "controller/energy_manager.h"
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/runner.h"
-#include "support/temp_dir.h"
 #include "plant/common/units.h"
+#include "support/temp_dir.h"
 
 namespace phevsim::services {
 namespace {
@@ -51,7 +51,8 @@ TEST(Convert, StepContractSurvivesTheSamplesBitForBit) {
     ASSERT_EQ(m2.engine_on, m.engine_on);
     ASSERT_TRUE(c2.mode == c.mode && c3.mode == c.mode);
     ASSERT_EQ(std::memcmp(&c2.engine_speed_radps, &c.engine_speed_radps, 2 * sizeof(double)), 0);
-    ASSERT_EQ(std::memcmp(&r2.speed_mps, &r.speed_mps, offsetof(StepRecord, battery) - offsetof(StepRecord, speed_mps)), 0);
+    ASSERT_EQ(std::memcmp(&r2.speed_mps, &r.speed_mps, offsetof(StepRecord, battery) - offsetof(StepRecord, speed_mps)),
+              0);
     ASSERT_EQ(std::memcmp(&r2.battery, &r.battery, offsetof(BatteryStepResult, limited)), 0);
     ASSERT_EQ(std::memcmp(&r2.soc_pct, &r.soc_pct, sizeof(StepRecord) - offsetof(StepRecord, soc_pct)), 0);
     ASSERT_EQ(ds.soh_capacity_frac(), sim.state.battery.soh_capacity_frac);

@@ -2,12 +2,12 @@
 // built from the IDL and plain Fast DDS only, watches a `phevsim run` over DDS and
 // finds in the measurement and command samples the values of the trace.csv the run
 // wrote (same speed and SOC at the same step, command mode = delivered mode).
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <chrono>
 #include <string>
 #include <vector>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "services/process.h"
 #include "services/shm_cleanup.h"
@@ -16,8 +16,8 @@
 namespace phevsim {
 namespace {
 using phevsim::testing::Process;
-using phevsim::testing::TempDir;
 using phevsim::testing::source_path;
+using phevsim::testing::TempDir;
 using phevsim::testing::test_domain;
 using std::chrono::milliseconds;
 
@@ -48,19 +48,18 @@ class ForeignSubscriber : public ::testing::TestWithParam<Case> {};
 TEST_P(ForeignSubscriber, SeesTheValuesOfTheTrace) {
   const Case c = GetParam();
   TempDir dir;
-  const std::string scenario =
-      dir.write(std::string(c.name) + ".pbtxt",
-                std::string("name: \"") + c.name + "\"\nvehicle_file: \"" +
-                    source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") + "\"\ncycle { " + c.cycle +
-                    " }\ninitial_soc_pct: " + std::to_string(c.soc_pct) + "\ncontroller { name: \"" + c.controller +
-                    "\" }\n");
+  const std::string scenario = dir.write(
+      std::string(c.name) + ".pbtxt",
+      std::string("name: \"") + c.name + "\"\nvehicle_file: \"" +
+          source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") + "\"\ncycle { " + c.cycle +
+          " }\ninitial_soc_pct: " + std::to_string(c.soc_pct) + "\ncontroller { name: \"" + c.controller + "\" }\n");
   const std::string domain = std::to_string(test_domain());
   const std::string group = "foreign-sub-" + std::to_string(::getpid());
   const std::string out = dir.file("out");
   const auto shm_before = services::fastdds_shm_files();
   {
-    Process foreign({PHEVSIM_FOREIGN_SUBSCRIBER, "--domain", domain, "--partition", group, "--trace", out + "/trace.csv",
-                     "--timeout", "100"});
+    Process foreign({PHEVSIM_FOREIGN_SUBSCRIBER, "--domain", domain, "--partition", group, "--trace",
+                     out + "/trace.csv", "--timeout", "100"});
     ASSERT_TRUE(wait_for_output(foreign, "foreign: ready", kReadyTimeout)) << foreign.err();
     Process run({PHEVSIM_BINARY, "run", scenario, "--quiet", "--domain", domain, "--group", group, "--out", out});
     ASSERT_TRUE(run.wait(kRunTimeout)) << run.err();
@@ -73,13 +72,12 @@ TEST_P(ForeignSubscriber, SeesTheValuesOfTheTrace) {
   services::remove_zombie_shm_files(shm_before);
 }
 
-INSTANTIATE_TEST_SUITE_P(
-    Runs, ForeignSubscriber,
-    // A short run (e.g. 600 s at constant speed in EV, under a second of wall time) can end
-    // before the foreign participant has discovered the controller's writer: the run does
-    // not wait for foreign readers (docs/dds-interface.md). The UDDS run is long enough.
-    ::testing::Values(Case{"udds_cdcs", "cdcs", "library: \"udds\"", 30}),
-    [](const ::testing::TestParamInfo<Case>& info) { return std::string(info.param.name); });
+INSTANTIATE_TEST_SUITE_P(Runs, ForeignSubscriber,
+                         // A short run (e.g. 600 s at constant speed in EV, under a second of wall time) can end
+                         // before the foreign participant has discovered the controller's writer: the run does
+                         // not wait for foreign readers (docs/dds-interface.md). The UDDS run is long enough.
+                         ::testing::Values(Case{"udds_cdcs", "cdcs", "library: \"udds\"", 30}),
+                         [](const ::testing::TestParamInfo<Case>& info) { return std::string(info.param.name); });
 
 }  // namespace
 }  // namespace phevsim

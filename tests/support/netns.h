@@ -151,7 +151,8 @@ class NetnsLan {
   // Lets the bridge forward multicast (true) or blocks it (false, the default).
   void set_multicast(bool forwarded) {
     for (const auto& [name, n] : nodes_) {
-      ip({"-n", bridge_ns_, "link", "set", "dev", n.port, "type", "bridge_slave", "mcast_flood", forwarded ? "on" : "off"});
+      ip({"-n", bridge_ns_, "link", "set", "dev", n.port, "type", "bridge_slave", "mcast_flood",
+          forwarded ? "on" : "off"});
     }
   }
 

@@ -9,8 +9,8 @@
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/runner.h"
 #include "orchestrator/core/summary.h"
-#include "support/temp_dir.h"
 #include "plant/common/units.h"
+#include "support/temp_dir.h"
 
 namespace phevsim::testing {
 
@@ -36,7 +36,8 @@ inline Outcome run(const std::string& scenario_file, const std::function<void(co
     s.sampled = sample_cycle(s.cycle, s.spec.step_ns());
   }
   Simulation sim = make_simulation(s);
-  SummaryBuilder summary(s.spec.name(), s.sampled.name, s.spec.controller().name(), s.spec.step_ns() * units::kSecondsPerNanosecond);
+  SummaryBuilder summary(s.spec.name(), s.sampled.name, s.spec.controller().name(),
+                         s.spec.step_ns() * units::kSecondsPerNanosecond);
   SocRange soc;
   run_steps(sim, s.sampled, {&summary, &soc});
   return Outcome{summary.finish(sim.params, sim.state), soc.lo, soc.hi};

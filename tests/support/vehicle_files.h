@@ -2,10 +2,10 @@
 // that is the config loader's, tested in tests/orchestrator).
 #pragma once
 
-#include <string>
-
 #include <google/protobuf/text_format.h>
 #include <gtest/gtest.h>
+
+#include <string>
 
 #include "plant/vehicle.h"
 #include "scenario.pb.h"

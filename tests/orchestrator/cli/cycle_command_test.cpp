@@ -13,8 +13,8 @@
 #include <string>
 #include <vector>
 
-#include "plant/cycles/drive_cycle.h"
 #include "plant/common/error.h"
+#include "plant/cycles/drive_cycle.h"
 
 namespace phevsim {
 namespace {
@@ -128,9 +128,15 @@ TEST(CycleCommand, StatsCsv) {
   const auto lines = lines_of(r.out);
   ASSERT_EQ(lines.size(), 3u);
   const auto header = split_csv(lines[0]);
-  const std::vector<std::string> expected_start = {"cycle",          "distance_km",      "total_time_s",
-                                                   "driving_time_s", "stop_time_s",      "average_speed_kmh",
-                                                   "average_driving_speed_kmh", "max_speed_kmh", "stops"};
+  const std::vector<std::string> expected_start = {"cycle",
+                                                   "distance_km",
+                                                   "total_time_s",
+                                                   "driving_time_s",
+                                                   "stop_time_s",
+                                                   "average_speed_kmh",
+                                                   "average_driving_speed_kmh",
+                                                   "max_speed_kmh",
+                                                   "stops"};
   ASSERT_GE(header.size(), expected_start.size());
   EXPECT_EQ(std::vector<std::string>(header.begin(), header.begin() + expected_start.size()), expected_start);
   const auto udds = split_csv(lines[1]);

@@ -36,10 +36,9 @@ std::string run_capturing(const std::vector<std::string>& args) {
 
 TEST(CycleSynthCommand, WritesTheCycleAndPrintsTargetsBesideAchieved) {
   const std::string out = ::testing::TempDir() + "/synth_cmd.csv";
-  const std::string text =
-      run_capturing({"synth", "--total-time-s", "969", "--stop-time-s", "38", "--stops", "1",
-                     "--avg-driving-speed-kmh", "43.97", "--max-speed-kmh", "98.30", "--distance-km", "11.37134",
-                     "--hilliness-pct", "2.5", "--seed", "5", "--out", out});
+  const std::string text = run_capturing(
+      {"synth", "--total-time-s", "969", "--stop-time-s", "38", "--stops", "1", "--avg-driving-speed-kmh", "43.97",
+       "--max-speed-kmh", "98.30", "--distance-km", "11.37134", "--hilliness-pct", "2.5", "--seed", "5", "--out", out});
   EXPECT_THAT(text, HasSubstr("statistic"));
   EXPECT_THAT(text, HasSubstr("target"));
   EXPECT_THAT(text, HasSubstr("achieved"));
@@ -64,10 +63,21 @@ std::string command_error_of(const std::vector<std::string>& args) {
 }
 
 TEST(CycleSynthCommand, BadFlagsAreErrorsWithStatus2) {
-  const std::vector<std::string> good = {"synth",         "--total-time-s", "600",  "--stop-time-s", "60",
-                                         "--stops",       "5",              "--avg-speed-kmh", "25",
-                                         "--max-speed-kmh", "60",           "--distance-km", "4.1667",
-                                         "--out",         ::testing::TempDir() + "/never.csv"};
+  const std::vector<std::string> good = {"synth",
+                                         "--total-time-s",
+                                         "600",
+                                         "--stop-time-s",
+                                         "60",
+                                         "--stops",
+                                         "5",
+                                         "--avg-speed-kmh",
+                                         "25",
+                                         "--max-speed-kmh",
+                                         "60",
+                                         "--distance-km",
+                                         "4.1667",
+                                         "--out",
+                                         ::testing::TempDir() + "/never.csv"};
   auto with = [&](const std::string& flag, const std::string& value) {
     auto args = good;
     for (size_t i = 0; i + 1 < args.size(); ++i)

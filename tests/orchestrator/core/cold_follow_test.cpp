@@ -2,10 +2,10 @@
 // battery's power limits shrink (a heater's 3 kW load on top), and a controller must
 // choose a mode that the cold battery and the engine can deliver. Reduced WLTC: its low
 // phase (0-589 s, to rest) and then the hilly TSDC trip (grade up to 5 %).
+#include <gtest/gtest.h>
+
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/runner.h"
@@ -49,7 +49,8 @@ results::RunSummary run_cold(const std::string& vehicle, const std::string& cont
   s.spec.set_vehicle_file(testing::source_path("plant/data/vehicles/" + vehicle));
   s.vehicle_path = s.spec.vehicle_file();
   load_config_file(s.vehicle_path, &s.vehicle);
-  if (controller == "fuzzy_ml") s.spec.mutable_controller()->mutable_fuzzy_ml()->set_model_file(s.vehicle.soc_forecaster_file());
+  if (controller == "fuzzy_ml")
+    s.spec.mutable_controller()->mutable_fuzzy_ml()->set_model_file(s.vehicle.soc_forecaster_file());
   s.cycle = low_phase_then_hills();
   s.sampled = sample_cycle(s.cycle, s.spec.step_ns());
   Simulation sim = make_simulation(s);

@@ -2,15 +2,14 @@
 // range; the command line exits with status 2 and leaves no output behind.
 #include "orchestrator/core/config_loader.h"
 
+#include <gmock/gmock.h>
+#include <google/protobuf/text_format.h>
+#include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <cstdlib>
 #include <filesystem>
 #include <regex>
-
-#include <google/protobuf/text_format.h>
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "plant/common/error.h"
 #include "support/temp_dir.h"
@@ -19,9 +18,9 @@ namespace phevsim {
 namespace {
 
 using ::testing::HasSubstr;
-using testing::TempDir;
 using testing::read_text;
 using testing::source_path;
+using testing::TempDir;
 
 // A copy of the 2019 vehicle and a WLTC scenario in a temp folder, with the map and
 // cell folders linked so that relative paths resolve; `edit` changes one line.
@@ -30,9 +29,10 @@ class BadInput : public ::testing::Test {
   void SetUp() override {
     std::filesystem::create_directory_symlink(source_path("plant/data/maps"), dir_.file("maps"));
     std::filesystem::create_directory_symlink(source_path("plant/data/cells"), dir_.file("cells"));
-    vehicle_text_ = std::regex_replace(read_text(source_path("plant/data/vehicles/outlander_phev_2019.pbtxt")),
-                                       std::regex("soc_forecaster_file: \"[^\"]+\""),
-                                       "soc_forecaster_file: \"" + source_path("controller/data/soc_predictor_2019.pt") + "\"");
+    vehicle_text_ =
+        std::regex_replace(read_text(source_path("plant/data/vehicles/outlander_phev_2019.pbtxt")),
+                           std::regex("soc_forecaster_file: \"[^\"]+\""),
+                           "soc_forecaster_file: \"" + source_path("controller/data/soc_predictor_2019.pt") + "\"");
     scenario_text_ =
         "name: \"t\"\n"
         "vehicle_file: \"vehicles/v.pbtxt\"\n"
@@ -74,18 +74,21 @@ TEST_F(BadInput, ValidFilesLoad) {
 }
 
 TEST_F(BadInput, TypoInAFieldNameNamesLineAndField) {
-  const std::string msg = load_error(write(replace(scenario_text_, "initial_soc_pct", "initial_soc_pc"), vehicle_text_));
+  const std::string msg =
+      load_error(write(replace(scenario_text_, "initial_soc_pct", "initial_soc_pc"), vehicle_text_));
   EXPECT_THAT(msg, HasSubstr("s.pbtxt:4:"));
   EXPECT_THAT(msg, HasSubstr("initial_soc_pc"));
 }
 
 TEST_F(BadInput, SyntaxErrorNamesTheLine) {
-  const std::string msg = load_error(write(replace(scenario_text_, "initial_soc_pct: 90", "initial_soc_pct 90 }"), vehicle_text_));
+  const std::string msg =
+      load_error(write(replace(scenario_text_, "initial_soc_pct: 90", "initial_soc_pct 90 }"), vehicle_text_));
   EXPECT_THAT(msg, HasSubstr("s.pbtxt:4:"));
 }
 
 TEST_F(BadInput, SocOutsideZeroToHundredIsRejectedWithTheRange) {
-  const std::string msg = load_error(write(replace(scenario_text_, "initial_soc_pct: 90", "initial_soc_pct: 120"), vehicle_text_));
+  const std::string msg =
+      load_error(write(replace(scenario_text_, "initial_soc_pct: 90", "initial_soc_pct: 120"), vehicle_text_));
   EXPECT_THAT(msg, HasSubstr("s.pbtxt:4: field 'initial_soc_pct' = 120 is out of range; allowed [0, 100]"));
 }
 
@@ -112,7 +115,8 @@ TEST_F(BadInput, EfficiencyAboveOneIsRejected) {
   } else {
     v = replace(v, "gear_efficiency: [0-9.]+", "gear_efficiency: 1.2");
   }
-  EXPECT_THAT(load_error(write(scenario_text_, v)), HasSubstr("field 'driveline.gear_efficiency' = 1.2 is out of range; allowed [0.5, 1]"));
+  EXPECT_THAT(load_error(write(scenario_text_, v)),
+              HasSubstr("field 'driveline.gear_efficiency' = 1.2 is out of range; allowed [0.5, 1]"));
 }
 
 TEST_F(BadInput, MissingRequiredFieldIsNamed) {
@@ -121,7 +125,8 @@ TEST_F(BadInput, MissingRequiredFieldIsNamed) {
 }
 
 TEST_F(BadInput, MissingReferencedFileIsNamed) {
-  const std::string msg = load_error(write(replace(scenario_text_, "vehicles/v.pbtxt", "vehicles/nope.pbtxt"), vehicle_text_));
+  const std::string msg =
+      load_error(write(replace(scenario_text_, "vehicles/v.pbtxt", "vehicles/nope.pbtxt"), vehicle_text_));
   EXPECT_THAT(msg, HasSubstr("s.pbtxt:2: field 'vehicle_file': file 'vehicles/nope.pbtxt' not found"));
 }
 
@@ -179,16 +184,15 @@ TEST_F(BadInput, AParameterBlockOfAControllerNotSelectedIsRejected) {
   EXPECT_THAT(msg, HasSubstr("field 'controller.ecms'"));
   EXPECT_THAT(msg, HasSubstr("the selected controller is 'fuzzy_ml'"));
   // The block of the selected controller is its parameters.
-  EXPECT_NO_THROW(load_scenario(write(
-      replace(scenario_text_, "controller \\{ name: \"cdcs\" \\}", "controller { name: \"cdcs\" cdcs { sustain_soc_pct: 30 } }"),
-      vehicle_text_)));
+  EXPECT_NO_THROW(load_scenario(write(replace(scenario_text_, "controller \\{ name: \"cdcs\" \\}",
+                                              "controller { name: \"cdcs\" cdcs { sustain_soc_pct: 30 } }"),
+                                      vehicle_text_)));
 }
 
 // A loaded scenario written out (a farm's scenario.pbtxt) loads again once the blocks
 // the loader completed for every controller (charge-sustaining targets) are dropped.
 TEST_F(BadInput, ALoadedScenarioWrittenOutLoadsAgain) {
-  const LoadedScenario loaded =
-      load_scenario(write(scenario_text_ + "charge_sustaining_test: true\n", vehicle_text_));
+  const LoadedScenario loaded = load_scenario(write(scenario_text_ + "charge_sustaining_test: true\n", vehicle_text_));
   config::ScenarioSpec spec = loaded.spec;
   ASSERT_TRUE(spec.controller().has_ecms()) << "the loader sets every controller's target";
   std::string text;
@@ -212,9 +216,11 @@ TEST_F(BadInput, OutputDirectoryIsRelativeToTheScenarioFile) {
 
 // The command line: status 2, message on stderr, and no output folder or file.
 TEST_F(BadInput, CommandLineExitsWithTwoAndWritesNothing) {
-  const std::string scenario = write(replace(scenario_text_, "initial_soc_pct: 90", "initial_soc_pct: -1"), vehicle_text_);
+  const std::string scenario =
+      write(replace(scenario_text_, "initial_soc_pct: 90", "initial_soc_pct: -1"), vehicle_text_);
   const std::string out = dir_.file("out");
-  const std::string cmd = std::string(PHEVSIM_BINARY) + " run " + scenario + " --out " + out + " 2>" + dir_.file("err.txt");
+  const std::string cmd =
+      std::string(PHEVSIM_BINARY) + " run " + scenario + " --out " + out + " 2>" + dir_.file("err.txt");
   const int status = std::system(cmd.c_str());
   ASSERT_TRUE(WIFEXITED(status));
   EXPECT_EQ(WEXITSTATUS(status), 2);

@@ -1,19 +1,20 @@
 // Farm files: expansion of sweeps into scenarios, and the errors a bad farm file
 // gives before anything runs.
-#include <set>
+#include "orchestrator/core/farm_spec.h"
 
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
-#include "orchestrator/core/farm_spec.h"
+#include <set>
+
 #include "plant/common/error.h"
 #include "support/temp_dir.h"
 
 namespace phevsim {
 namespace {
-using ::testing::HasSubstr;
-using phevsim::testing::TempDir;
 using phevsim::testing::source_path;
+using phevsim::testing::TempDir;
+using ::testing::HasSubstr;
 
 std::string base_block() {
   return "base { name: \"b\" vehicle_file: \"" + source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
@@ -40,8 +41,9 @@ std::string error_of(const TempDir& dir, const std::string& body, ErrorCode code
 
 TEST(FarmSpec, SweepsMakeTheCrossProductWithTheLastAxisFastest) {
   TempDir dir;
-  const Farm farm = load(dir, "sweep { field: \"initial_soc_pct\" values: [\"90\", \"50\"] }\n"
-                              "sweep { field: \"controller.name\" values: [\"cdcs\", \"ecms\", \"ev\"] }\n");
+  const Farm farm = load(dir,
+                         "sweep { field: \"initial_soc_pct\" values: [\"90\", \"50\"] }\n"
+                         "sweep { field: \"controller.name\" values: [\"cdcs\", \"ecms\", \"ev\"] }\n");
   ASSERT_EQ(farm.scenarios.size(), 6u);
   EXPECT_EQ(farm.scenarios[0].spec.initial_soc_pct(), 90);
   EXPECT_EQ(farm.scenarios[0].spec.controller().name(), "cdcs");
@@ -78,11 +80,12 @@ TEST(FarmSpec, FieldsOfOneSweepChangeTogetherAndRangesIncludeTheirEnd) {
 
 TEST(FarmSpec, GroupsAreUnitedEachWithItsSettings) {
   TempDir dir;
-  const Farm farm = load(dir,
-                         "sweep { field: \"controller.name\" values: [\"cdcs\", \"ecms\"] }\n"
-                         "group { name: \"ev\" set { field: \"controller.name\" value: \"ev\" } "
-                         "        set { field: \"cycle.library\" value: \"wltc_class3b\" } }\n"
-                         "group { name: \"soc\" sweep { field: \"initial_soc_pct\" values: [\"90\", \"70\", \"50\"] } }\n");
+  const Farm farm =
+      load(dir,
+           "sweep { field: \"controller.name\" values: [\"cdcs\", \"ecms\"] }\n"
+           "group { name: \"ev\" set { field: \"controller.name\" value: \"ev\" } "
+           "        set { field: \"cycle.library\" value: \"wltc_class3b\" } }\n"
+           "group { name: \"soc\" sweep { field: \"initial_soc_pct\" values: [\"90\", \"70\", \"50\"] } }\n");
   // Group "ev": its setting of the controller is overridden by the farm's sweep.
   ASSERT_EQ(farm.scenarios.size(), 2u + 6u);
   EXPECT_EQ(farm.scenarios[0].group, "ev");
@@ -104,10 +107,14 @@ TEST(FarmSpec, BadFarmsAreRejectedNamingTheFieldBeforeAnythingRuns) {
   dir.write("broken.csv", "time_s,speed_kmh\n0,0\n1,abc\n");
   EXPECT_THAT(error_of(dir, "sweep { field: \"cycle.file\" values: [\"broken.csv\"] }\n", ErrorCode::kInput),
               HasSubstr("broken.csv"));
-  EXPECT_THAT(error_of(dir, "sweep { field: \"controller.name\" values: [\"magic\"] }\n"), HasSubstr("unknown controller"));
-  EXPECT_THAT(error_of(dir, "sweep { field: \"initial_soc_pct\" values: [\"50\"] with { field: \"payload_kg\" values: [\"1\", \"2\"] } }\n"),
+  EXPECT_THAT(error_of(dir, "sweep { field: \"controller.name\" values: [\"magic\"] }\n"),
+              HasSubstr("unknown controller"));
+  EXPECT_THAT(error_of(dir,
+                       "sweep { field: \"initial_soc_pct\" values: [\"50\"] with { field: \"payload_kg\" values: "
+                       "[\"1\", \"2\"] } }\n"),
               HasSubstr("need as many"));
-  EXPECT_THAT(error_of(dir, "sweep { field: \"initial_soc_pct\" range { from: 10 to: 5 step: 1 } }\n"), HasSubstr("below"));
+  EXPECT_THAT(error_of(dir, "sweep { field: \"initial_soc_pct\" range { from: 10 to: 5 step: 1 } }\n"),
+              HasSubstr("below"));
   EXPECT_THAT(error_of(dir, "sweep { field: \"initial_soc_pct\" }\n"), HasSubstr("no values"));
   EXPECT_THAT(error_of(dir, "steps_per_exchange: 1000\n"), HasSubstr("steps_per_exchange"));
   // Batches carry no controller signals: said before anything runs, not a trace without them.

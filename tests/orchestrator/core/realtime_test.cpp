@@ -3,12 +3,12 @@
 // allocation at all. Counted by replacing the global operator new of this test
 // program (in the spirit of Drake's LimitMalloc): the counter is armed only around the
 // three calls of each step, so set-up (loading, the DP solve in reset()) may allocate.
+#include <gtest/gtest.h>
+
 #include <atomic>
 #include <cstdlib>
 #include <new>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "controller/energy_manager.h"
 #include "orchestrator/core/config_loader.h"

@@ -1,9 +1,9 @@
 // Whole-run properties of the in-process simulator.
 #include "orchestrator/core/runner.h"
 
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/summary.h"

@@ -4,10 +4,10 @@
 // scenario still covers the cycle, closes its energy balance and lands near the
 // default-step result: a step taken from anywhere else (an inferred or assumed 0.1 s)
 // would put the manager's costs and the plant's integration out of step.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/runner.h"

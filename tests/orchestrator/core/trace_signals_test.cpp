@@ -4,14 +4,14 @@
 // controller: the chosen mode equals the delivered one unless the plant overrode it,
 // and then the reason is named; a manager's own signals are present and in range, the
 // others' are empty; the columns before the signals are the trace without signals.
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <map>
 #include <set>
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "controller/energy_manager.h"
 #include "orchestrator/core/run_output.h"
@@ -71,9 +71,9 @@ const std::map<std::string, std::set<std::string>> kSignalsOf = {
       "equivalence_factor", "planned_soc_pct"}},
     {"dp", {"planned_soc_pct"}},
 };
-const std::vector<std::string> kSignalColumns = {
-    "soc_forecast_pct",    "activation_ev",      "activation_series", "activation_parallel", "activation_engine",
-    "equivalence_factor", "candidate_cost_g", "planned_soc_pct"};
+const std::vector<std::string> kSignalColumns = {"soc_forecast_pct",    "activation_ev",     "activation_series",
+                                                 "activation_parallel", "activation_engine", "equivalence_factor",
+                                                 "candidate_cost_g",    "planned_soc_pct"};
 
 class Signals : public ::testing::TestWithParam<std::string> {};
 

@@ -1,8 +1,8 @@
 // Validation against the real vehicle (docs/validation.md): independent published
 // figures, not outputs of this code.
-#include <cmath>
-
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "orchestrator/core/run_output.h"
 #include "support/temp_dir.h"

@@ -2,6 +2,9 @@
 // distribution layer may not change the physics), its behaviour when a service dies,
 // and validation on receipt of samples from a foreign writer. Every run is bounded
 // by a deadline and every child is killed at the end of its test.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
@@ -9,25 +12,22 @@
 #include <string>
 #include <vector>
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include "controller/energy_manager.h"
 #include "phevsim_ddsPubSubTypes.h"
 #include "services/node.h"
+#include "services/process.h"
 #include "services/shm_cleanup.h"
 #include "support/temp_dir.h"
-#include "services/process.h"
 
 namespace phevsim {
 namespace {
-using ::testing::HasSubstr;
 using phevsim::testing::Process;
-using phevsim::testing::TempDir;
 using phevsim::testing::read_text;
 using phevsim::testing::source_path;
+using phevsim::testing::TempDir;
 using phevsim::testing::test_domain;
 using std::chrono::milliseconds;
+using ::testing::HasSubstr;
 
 constexpr milliseconds kRunTimeout{120000};
 constexpr milliseconds kStopWithin{2000};  // the issue's bound for stopping after a lost service
@@ -77,8 +77,7 @@ TEST_P(DdsBitIdentical, TraceAndSummaryEqualTheInProcessRun) {
   const std::string controller = GetParam();
   TempDir dir;
   const std::vector<std::pair<std::string, std::string>> cycles = {
-      {"udds", "library: \"udds\""},
-      {"const80", "constant_speed { speed_kmh: 80 duration_s: 120 }"}};
+      {"udds", "library: \"udds\""}, {"const80", "constant_speed { speed_kmh: 80 duration_s: 120 }"}};
   for (const auto& [cycle_name, block] : cycles) {
     const std::string name = controller + "_" + cycle_name;
     // from 30 % the baselines run their engine on part of the trip
@@ -99,10 +98,11 @@ INSTANTIATE_TEST_SUITE_P(EveryController, DdsBitIdentical, ::testing::ValuesIn(e
 TEST(DdsRun, ControllerSignalsInTheTraceEqualTheInProcessRun) {
   TempDir dir;
   for (const std::string controller : {"fuzzy_ml", "ecms"}) {
-    const std::string scenario = dir.write(
-        controller + "_signals.pbtxt", "name: \"" + controller + "_signals\"\nvehicle_file: \"" + vehicle_file() +
-                                           "\"\ncycle { library: \"udds\" }\ninitial_soc_pct: 30\ncontroller { name: \"" +
-                                           controller + "\" }\noutput { controller_signals: true }\n");
+    const std::string scenario =
+        dir.write(controller + "_signals.pbtxt",
+                  "name: \"" + controller + "_signals\"\nvehicle_file: \"" + vehicle_file() +
+                      "\"\ncycle { library: \"udds\" }\ninitial_soc_pct: 30\ncontroller { name: \"" + controller +
+                      "\" }\noutput { controller_signals: true }\n");
     const std::string a = dir.file(controller + "/in_process"), b = dir.file(controller + "/dds");
     const RunResult ref = run_phevsim({"run", scenario, "--in-process", "--quiet", "--out", a});
     ASSERT_EQ(ref.status, 0) << "in process: " << ref.err;
@@ -125,7 +125,8 @@ TEST(DdsRun, AttachedServicesServeSeveralRuns) {
         std::vector<std::string>{PHEVSIM_BINARY, role, "--domain", domain, "--group", group}));
   }
   for (const std::string controller : {"cdcs", "ev"}) {
-    const std::string scenario = write_scenario(dir, controller, controller, "constant_speed { speed_kmh: 50 duration_s: 60 }");
+    const std::string scenario =
+        write_scenario(dir, controller, controller, "constant_speed { speed_kmh: 50 duration_s: 60 }");
     const std::string a = dir.file(controller + "/a"), b = dir.file(controller + "/b");
     ASSERT_EQ(run_phevsim({"run", scenario, "--in-process", "--quiet", "--out", a}).status, 0);
     const RunResult r = run_phevsim({"run", scenario, "--attach", "--group", group, "--quiet", "--out", b});
@@ -175,8 +176,7 @@ TEST_P(DdsFault, LostServiceStopsTheRunAndLeavesNothing) {
   const std::string role = GetParam();
   TempDir dir;
   // long enough that the kill lands mid-run: 5 WLTC-length constant-speed blocks
-  const std::string scenario =
-      write_scenario(dir, "long", "cdcs", "constant_speed { speed_kmh: 60 duration_s: 3600 }");
+  const std::string scenario = write_scenario(dir, "long", "cdcs", "constant_speed { speed_kmh: 60 duration_s: 3600 }");
   const std::set<std::string> shm_before = services::fastdds_shm_files();
   const std::string group = "fault-" + std::to_string(::getpid());
   std::vector<pid_t> children;
@@ -194,8 +194,8 @@ TEST_P(DdsFault, LostServiceStopsTheRunAndLeavesNothing) {
     const auto killed_at = std::chrono::steady_clock::now();
     ASSERT_TRUE(run.wait(milliseconds(10000))) << "phevsim run still going after a lost " << role;
     const auto stopped_after = std::chrono::steady_clock::now() - killed_at;
-    EXPECT_LT(stopped_after, kStopWithin) << "stopped after "
-                                          << std::chrono::duration_cast<milliseconds>(stopped_after).count() << " ms";
+    EXPECT_LT(stopped_after, kStopWithin)
+        << "stopped after " << std::chrono::duration_cast<milliseconds>(stopped_after).count() << " ms";
     EXPECT_NE(run.exit_status(), 0);
     EXPECT_THAT(run.err(), HasSubstr("lost service " + role));
     EXPECT_FALSE(std::filesystem::exists(dir.file("out/summary.json")));
@@ -220,7 +220,8 @@ TEST(DdsRun, ForeignInvalidSamplesAreRejectedNotApplied) {
   auto& node = watch.node();
   auto& ticks = node.reader<dds::TickPubSubType>(services::topic::kTick, services::TopicKind::kStep);
   auto& tick_w = node.writer<dds::TickPubSubType>(services::topic::kTick, services::TopicKind::kStep);
-  auto& command_w = node.writer<dds::ControlCommandPubSubType>(services::topic::kControlCommand, services::TopicKind::kStep);
+  auto& command_w =
+      node.writer<dds::ControlCommandPubSubType>(services::topic::kControlCommand, services::TopicKind::kStep);
   auto& measurement_w =
       node.writer<dds::VehicleMeasurementPubSubType>(services::topic::kVehicleMeasurement, services::TopicKind::kStep);
   Process run({PHEVSIM_BINARY, "run", scenario, "--quiet", "--group", group, "--out", b}, dds_env());
@@ -241,31 +242,32 @@ TEST(DdsRun, ForeignInvalidSamplesAreRejectedNotApplied) {
     command_w.write(c);
   };
   int injected = 0;
-  command(k, 1, nan, 100), ++injected;           // NaN set-point
-  command(k, 1, 300, 1e7), ++injected;           // torque far out of range
-  command(k, 9, 0, 0), ++injected;               // no such mode
-  command(k + 100000, 0, 0, 0), ++injected;      // wrong step
+  command(k, 1, nan, 100), ++injected;       // NaN set-point
+  command(k, 1, 300, 1e7), ++injected;       // torque far out of range
+  command(k, 9, 0, 0), ++injected;           // no such mode
+  command(k + 100000, 0, 0, 0), ++injected;  // wrong step
   dds::VehicleMeasurement m;
   m.scenario_id(id);
   m.k(k);
   m.speed_mps(nan);
-  measurement_w.write(m), ++injected;            // NaN measurement
+  measurement_w.write(m), ++injected;  // NaN measurement
   m.k(k + 100000);
   m.speed_mps(10);
-  measurement_w.write(m), ++injected;            // wrong step
+  measurement_w.write(m), ++injected;  // wrong step
   dds::Tick t;
   t.scenario_id(id);
   t.k(k + 100000);
-  tick_w.write(t), ++injected;                   // tick at the wrong step
+  tick_w.write(t), ++injected;  // tick at the wrong step
   ASSERT_TRUE(run.wait(kRunTimeout)) << run.err();
   EXPECT_EQ(run.exit_status(), 0) << run.err();
   const std::string& err = run.err();
   size_t warnings = 0;
   for (size_t pos = 0; (pos = err.find("phevsim: warning:", pos)) != std::string::npos; ++pos) ++warnings;
   EXPECT_GE(warnings, static_cast<size_t>(injected)) << err;
-  for (const char* reason : {"engine_speed_radps = nan is not a finite number", "engine_torque_Nm = 10000000",
-                             "mode = 9 is not a mode", "speed_mps = nan is not a finite number",
-                             "wrong step, the plant waits", "wrong step, the controller expects", "plant rejected Tick(" }) {
+  for (const char* reason :
+       {"engine_speed_radps = nan is not a finite number", "engine_torque_Nm = 10000000", "mode = 9 is not a mode",
+        "speed_mps = nan is not a finite number", "wrong step, the plant waits", "wrong step, the controller expects",
+        "plant rejected Tick("}) {
     EXPECT_THAT(err, HasSubstr(reason));
   }
   expect_same_files(a, b, "with foreign samples");

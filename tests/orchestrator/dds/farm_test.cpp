@@ -2,6 +2,9 @@
 // scenario's results equal running it alone in process; a killed worker's scenarios
 // run again elsewhere; a killed farm finishes with --resume; bad farms exit 2 before
 // anything runs; a scenario that fails is marked failed and the farm goes on.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -11,9 +14,6 @@
 #include <thread>
 #include <vector>
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include "plant/common/error.h"
 #include "services/process.h"
 #include "services/shm_cleanup.h"
@@ -21,13 +21,13 @@
 
 namespace phevsim {
 namespace {
-using ::testing::HasSubstr;
 using phevsim::testing::Process;
-using phevsim::testing::TempDir;
 using phevsim::testing::read_text;
 using phevsim::testing::source_path;
+using phevsim::testing::TempDir;
 using phevsim::testing::test_domain;
 using std::chrono::milliseconds;
+using ::testing::HasSubstr;
 
 constexpr milliseconds kFarmTimeout{240000};
 constexpr milliseconds kPoll{20};

@@ -4,6 +4,8 @@
 // byte for byte equal to running each alone in process; 8 monitors watching the run
 // change nothing, and what they print is what the trace holds at the same step.
 // The rates are printed, never asserted.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <signal.h>
 
 #include <chrono>
@@ -15,12 +17,8 @@
 #include <string>
 #include <vector>
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/dds/dds_children.h"
-#include "orchestrator/dds/dds_run.h"
 #include "orchestrator/dds/dds_run.h"
 #include "plant/common/error.h"
 #include "services/process.h"
@@ -30,9 +28,9 @@
 namespace phevsim {
 namespace {
 using phevsim::testing::Process;
-using phevsim::testing::TempDir;
 using phevsim::testing::read_text;
 using phevsim::testing::source_path;
+using phevsim::testing::TempDir;
 using phevsim::testing::test_domain;
 using std::chrono::milliseconds;
 
@@ -116,9 +114,10 @@ TEST(DdsLoad, SixteenScenariosThroughOneSetOfServicesEqualTheInProcessRuns) {
   TempDir dir;
   const Farm farm = make_farm(dir);
   const double rate = run_farm(farm, "load-" + std::to_string(::getpid()));
-  std::printf("[ figures  ] %d scenarios, %llu scenario-steps through one set of services: %.0f scenario-steps/s "
-              "(START to the last summary: includes the services loading the scenarios)\n",
-              kScenarios, static_cast<unsigned long long>(farm.scenario_steps), rate);
+  std::printf(
+      "[ figures  ] %d scenarios, %llu scenario-steps through one set of services: %.0f scenario-steps/s "
+      "(START to the last summary: includes the services loading the scenarios)\n",
+      kScenarios, static_cast<unsigned long long>(farm.scenario_steps), rate);
   expect_same_files(farm);
 }
 
@@ -224,9 +223,9 @@ TEST(DdsLoad, MonitorsNeverStandInForTheLogger) {
           std::vector<std::string>{PHEVSIM_BINARY, role, "--domain", domain, "--group", group}));
     }
     for (int i = 0; i < 2; ++i) {
-      others.push_back(std::make_unique<Process>(std::vector<std::string>{
-          "/bin/sh", "-c", "exec \"$0\" \"$@\" > /dev/null", PHEVSIM_BINARY, "monitor", "--domain", domain,
-          "--partition", group}));
+      others.push_back(std::make_unique<Process>(
+          std::vector<std::string>{"/bin/sh", "-c", "exec \"$0\" \"$@\" > /dev/null", PHEVSIM_BINARY, "monitor",
+                                   "--domain", domain, "--partition", group}));
     }
     const LoadedScenario s = load_scenario(path);
     DdsJob job;

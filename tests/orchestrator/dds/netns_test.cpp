@@ -7,6 +7,10 @@
 // The namespace tests need root and `ip netns` and skip otherwise; the parsing tests
 // run everywhere. Every process has a deadline and the NetnsLan fixture kills what is
 // left in its namespaces at the end, whatever happened.
+#include "support/netns.h"
+
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -19,27 +23,23 @@
 #include <string>
 #include <vector>
 
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
-
 #include "phevsim_ddsPubSubTypes.h"
 #include "plant/common/error.h"
 #include "services/dds_setup.h"
 #include "services/node.h"
 #include "services/process.h"
-#include "support/netns.h"
 #include "support/temp_dir.h"
 
 namespace phevsim {
 namespace {
-using ::testing::HasSubstr;
 using phevsim::testing::NetnsLan;
 using phevsim::testing::Process;
-using phevsim::testing::TempDir;
 using phevsim::testing::read_text;
 using phevsim::testing::source_path;
+using phevsim::testing::TempDir;
 using phevsim::testing::test_domain;
 using std::chrono::milliseconds;
+using ::testing::HasSubstr;
 
 constexpr milliseconds kRunTimeout{120000};       // one short scenario, over UDP between namespaces
 constexpr milliseconds kDiscoveryTimeout{20000};  // a probe that should find its peer (measured ~1 s)
@@ -105,7 +105,8 @@ TEST(DdsNetworkSettings, MalformedValuesAreConfigErrorsSayingWhatIsAllowed) {
   }
   expect_config_error(";", "10.0.0.2", ds, "names no server");
   expect_config_error(std::string(257, ';') + "10.0.0.1", "10.0.0.2", ds, "0..255");
-  for (const char* bad : {"eth0", "10.0.0", "0.0.0.0", "10.0.0.2:7400", "::1"}) expect_config_error("", bad, itf, "IPv4");
+  for (const char* bad : {"eth0", "10.0.0", "0.0.0.0", "10.0.0.2:7400", "::1"})
+    expect_config_error("", bad, itf, "IPv4");
   // A remote server cannot be reached from loopback: the interface is then required.
   expect_config_error("10.0.0.1:11811", "", ds, itf);
 }
@@ -175,7 +176,6 @@ bool maps_fastdds_shm(pid_t pid) {
   return read_text("/proc/" + std::to_string(pid) + "/maps").find("/dev/shm/fastrtps") != std::string::npos;
 }
 
-
 // --- Across namespaces ---
 
 class AcrossNamespaces : public ::testing::Test {
@@ -207,7 +207,8 @@ class AcrossNamespaces : public ::testing::Test {
     return *processes_.back();
   }
   Process& start_discovery_server() {
-    return start("a", {"/bin/bash", source_path("deploy/multi-host/discovery_server.sh"), lan_->address("a"), kServerPort}, {});
+    return start(
+        "a", {"/bin/bash", source_path("deploy/multi-host/discovery_server.sh"), lan_->address("a"), kServerPort}, {});
   }
 
   // A probe in c looks for a probe in b; true when found. `simple`: without the server.
@@ -220,15 +221,16 @@ class AcrossNamespaces : public ::testing::Test {
     env_c["PHEVSIM_PROBE_PEER"] = peer;
     env_c["PHEVSIM_PROBE_WAIT_MS"] = std::to_string(window.count());
     // gtest's report of the probe to /dev/null: its verdict is on stderr.
-    const std::vector<std::string> probe{"/bin/sh", "-c", "exec \"$0\" --gtest_also_run_disabled_tests " +
-                                                              std::string(kProbeFilter) + " > /dev/null",
-                                         self_binary()};
+    const std::vector<std::string> probe{
+        "/bin/sh", "-c", "exec \"$0\" --gtest_also_run_disabled_tests " + std::string(kProbeFilter) + " > /dev/null",
+        self_binary()};
     Process& announcer = start("b", probe, env_b);
     Process& finder = start("c", probe, env_c);
     EXPECT_TRUE(finder.wait(window + milliseconds(10000))) << what << ": probe hangs: " << finder.err();
     const std::string verdict = finder.err();
     const size_t line = verdict.find("probe:");
-    std::fprintf(stderr, "  [%s] %s", what.c_str(), line == std::string::npos ? "no verdict\n" : verdict.substr(line).c_str());
+    std::fprintf(stderr, "  [%s] %s", what.c_str(),
+                 line == std::string::npos ? "no verdict\n" : verdict.substr(line).c_str());
     // No shared memory: it could match the namespaces behind the bridge's back.
     EXPECT_TRUE(announcer.running() && !maps_fastdds_shm(announcer.pid())) << what << ": " << announcer.err();
     ::kill(announcer.pid(), SIGTERM);  // it may still be waiting; gtest has no handler: it just ends
@@ -274,14 +276,14 @@ TEST_F(AcrossNamespaces, ServicesInThreeNamespacesEqualTheInProcessRun) {
   }
   const std::string group = "netns-" + std::to_string(::getpid());
   std::vector<Process*> services;
-  for (const auto& [node, role] : std::vector<std::pair<std::string, std::string>>{
-           {"b", "plant"}, {"c", "controller"}, {"a", "logger"}}) {
+  for (const auto& [node, role] :
+       std::vector<std::pair<std::string, std::string>>{{"b", "plant"}, {"c", "controller"}, {"a", "logger"}}) {
     services.push_back(&start(node, {PHEVSIM_BINARY, role, "--group", group}, env_of(node)));
   }
   const auto started = std::chrono::steady_clock::now();
   Process& server = start_discovery_server();
-  Process& run = start("a", {PHEVSIM_BINARY, "run", scenario, "--attach", "--group", group, "--quiet", "--out", dds_dir},
-                       env_of("a"));
+  Process& run = start(
+      "a", {PHEVSIM_BINARY, "run", scenario, "--attach", "--group", group, "--quiet", "--out", dds_dir}, env_of("a"));
   ASSERT_TRUE(run.wait(kRunTimeout)) << "the run across namespaces did not finish: " << run.err();
   std::fprintf(stderr, "  run across namespaces: %lld ms (discovery included)\n",
                static_cast<long long>(
@@ -311,24 +313,25 @@ TEST_F(AcrossNamespaces, ServicesInThreeNamespacesEqualTheInProcessRun) {
 // workers serve, and each result equals the scenario run alone in process.
 TEST_F(AcrossNamespaces, AFarmRunsOnWorkersInTwoOtherNamespaces) {
   TempDir dir;
-  const std::string farm = dir.write(
-      "farm.pbtxt", "name: \"lan\"\nbase { name: \"b\" vehicle_file: \"" +
-                        source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
-                        "\" cycle { constant_speed { speed_kmh: 70 duration_s: 120 } } initial_soc_pct: 40 "
-                        "controller { name: \"cdcs\" } }\n"
-                        "sweep { field: \"controller.name\" values: [\"cdcs\", \"ecms\"] }\n"
-                        "sweep { field: \"initial_soc_pct\" values: [\"30\", \"60\"] }\n");
+  const std::string farm =
+      dir.write("farm.pbtxt", "name: \"lan\"\nbase { name: \"b\" vehicle_file: \"" +
+                                  source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
+                                  "\" cycle { constant_speed { speed_kmh: 70 duration_s: 120 } } initial_soc_pct: 40 "
+                                  "controller { name: \"cdcs\" } }\n"
+                                  "sweep { field: \"controller.name\" values: [\"cdcs\", \"ecms\"] }\n"
+                                  "sweep { field: \"initial_soc_pct\" values: [\"30\", \"60\"] }\n");
   const std::string out = dir.file("out");
   const std::string group = "netns-farm-" + std::to_string(::getpid());
   start_discovery_server();
   std::vector<Process*> workers;
   for (const char* node : {"b", "c"}) {
-    workers.push_back(&start(node, {PHEVSIM_BINARY, "worker", "--group", group, "--lanes", "2", "--name",
-                                    std::string("worker-") + node},
-                             env_of(node)));
+    workers.push_back(&start(
+        node, {PHEVSIM_BINARY, "worker", "--group", group, "--lanes", "2", "--name", std::string("worker-") + node},
+        env_of(node)));
   }
-  Process& run = start("a", {PHEVSIM_BINARY, "farm", farm, "--workers", "0", "--wait-workers", "2", "--group", group,
-                             "--quiet", "--out", out},
+  Process& run = start("a",
+                       {PHEVSIM_BINARY, "farm", farm, "--workers", "0", "--wait-workers", "2", "--group", group,
+                        "--quiet", "--out", out},
                        env_of("a"));
   ASSERT_TRUE(run.wait(kRunTimeout)) << "the farm across namespaces did not finish: " << run.err();
   ASSERT_EQ(run.exit_status(), 0) << run.err();

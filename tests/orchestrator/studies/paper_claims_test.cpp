@@ -3,17 +3,17 @@
 // fuzzy_ml, 0.1 s step). Where our model disagrees with a claim, the test asserts what
 // the model does and the comment says so; docs/reproduction.md says why the paper
 // differs. Nothing here compares with a number the code produced earlier.
+#include <gtest/gtest.h>
+
 #include <map>
 #include <string>
 #include <vector>
 
-#include <gtest/gtest.h>
-
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/runner.h"
 #include "orchestrator/core/summary.h"
-#include "support/temp_dir.h"
 #include "plant/common/units.h"
+#include "support/temp_dir.h"
 
 namespace phevsim {
 namespace {

@@ -2,20 +2,20 @@
 // EV-mode simulations of the plant (runs that are not in the dataset).
 #include "orchestrator/studies/predictor_dataset.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <cstdio>
 #include <set>
 #include <sstream>
-
-#include <gtest/gtest.h>
 
 #include "controller/soc_predictor.h"
 #include "controller/training/soc_predictor_training.h"
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/runner.h"
 #include "plant/common/error.h"
-#include "support/temp_dir.h"
 #include "plant/common/units.h"
+#include "support/temp_dir.h"
 
 namespace phevsim {
 namespace {
@@ -55,7 +55,8 @@ TEST(AltitudeProfile, ElevationFromGradeIsTheProfile) {
   const CycleStats s = cycle_stats(hilly);
   const double d = s.distance_m;
   const auto alt = [&](double x) {
-    return p.base_grade_frac * x + p.amplitude_m[0] * std::sin(2 * units::kPi * x / p.wavelength_m[0] + p.phase_rad[0]) +
+    return p.base_grade_frac * x +
+           p.amplitude_m[0] * std::sin(2 * units::kPi * x / p.wavelength_m[0] + p.phase_rad[0]) +
            p.amplitude_m[1] * std::sin(2 * units::kPi * x / p.wavelength_m[1] + p.phase_rad[1]);
   };
   EXPECT_NEAR(s.elevation_gain_m - s.elevation_loss_m, alt(d) - alt(0), 1e-6);
@@ -90,12 +91,12 @@ TEST(PredictorDataset, RowsAreWithinTheDesign) {
   for (size_t i = 0; i < d.rows(); ++i) {
     const auto& x = d.inputs[i];
     EXPECT_GT(d.end_soc_pct[i], 10.0 + 1.0 - 1e-9);  // the car's minimum 10 % + margin
-    EXPECT_GE(x[1], 60 - 1e-9);                        // shortest route 60 s
-    EXPECT_GE(x[11], 69.9);                            // SOH
+    EXPECT_GE(x[1], 60 - 1e-9);                      // shortest route 60 s
+    EXPECT_GE(x[11], 69.9);                          // SOH
     EXPECT_LE(x[11], 100.0);
     EXPECT_GE(x[13], -10.0);
     EXPECT_LE(x[13], 40.0);
-    EXPECT_GE(x[15], 300.0);                           // base auxiliary load of the car
+    EXPECT_GE(x[15], 300.0);  // base auxiliary load of the car
     EXPECT_LE(x[15], 3300.0);
   }
 }
@@ -141,7 +142,8 @@ TEST(PredictorTraining, HoldsOutWholeCyclesAndScoresOnThem) {
   EXPECT_EQ(r.epochs_run, 20);
   // The saved file is the model that was scored.
   const SocPredictor p = SocPredictor::load(dir.file("m.pt"));
-  for (size_t i = 0; i < d.rows(); i += 17) EXPECT_DOUBLE_EQ(p.predict_end_soc_pct(d.inputs[i]), r.predicted_end_soc_pct[i]);
+  for (size_t i = 0; i < d.rows(); i += 17)
+    EXPECT_DOUBLE_EQ(p.predict_end_soc_pct(d.inputs[i]), r.predicted_end_soc_pct[i]);
   // A test cycle with no rows is refused.
   t.test_cycles = {"no_such_cycle"};
   EXPECT_THROW(train_soc_predictor(d, t, dir.file("n.pt")), Error);

@@ -4,10 +4,10 @@
 // points; MAE 0.8), and the reference is the plant, not this code.
 #include "orchestrator/studies/predictor_evaluate.h"
 
-#include <cmath>
-
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <cmath>
 
 #include "plant/common/error.h"
 #include "support/temp_dir.h"

@@ -3,11 +3,11 @@
 // DP, or in the comparison).
 #include "orchestrator/studies/rank.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "controller/energy_manager.h"
 #include "plant/common/error.h"
@@ -129,14 +129,18 @@ TEST(RankCommand, ParsesTripLengthsTargetAndScenario) {
 
 // A base scenario in the cold with a heater's load: the conditions every run gets.
 std::string cold_base(const testing::TempDir& dir, double ambient_C) {
-  return dir.write("base.pbtxt", "name: \"cold\"\n"
-                                 "vehicle_file: \"" + testing::source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
-                                     "\"\n"
-                                     "cycle { library: \"tsdc_trip42648_grade\" }\n"
-                                     "initial_soc_pct: 50\n"
-                                     "ambient_temperature_C: " + std::to_string(ambient_C) + "\n"
-                                     "auxiliary_load_W: 1500\n"
-                                     "controller { name: \"cdcs\" }\n");
+  return dir.write("base.pbtxt",
+                   "name: \"cold\"\n"
+                   "vehicle_file: \"" +
+                       testing::source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
+                       "\"\n"
+                       "cycle { library: \"tsdc_trip42648_grade\" }\n"
+                       "initial_soc_pct: 50\n"
+                       "ambient_temperature_C: " +
+                       std::to_string(ambient_C) +
+                       "\n"
+                       "auxiliary_load_W: 1500\n"
+                       "controller { name: \"cdcs\" }\n");
 }
 
 // DP is a bound at the same final SOC: a controller may sit below it only by the DP's
@@ -204,12 +208,14 @@ TEST(RankBlended, NoControllerBelowDpAcrossAmbientAndStartSoc) {
       for (const auto& row : rank_controllers(r)) {
         ASSERT_EQ(row.status, "ok") << row.controller;
         if (row.controller == "dp") {
-          EXPECT_NEAR(row.summary.final_soc_pct(), r.final_soc_pct, kDpLandingTolerance_pct) << ambient_C << " " << start_pct;
+          EXPECT_NEAR(row.summary.final_soc_pct(), r.final_soc_pct, kDpLandingTolerance_pct)
+              << ambient_C << " " << start_pct;
           continue;
         }
         EXPECT_FALSE(row.summary.cycle_not_followed()) << row.controller << " " << ambient_C << " " << start_pct;
         ASSERT_TRUE(row.has_same_soc) << row.controller;
-        EXPECT_GE(row.gap_same_final_soc_pct, -kDpTolerance_pct) << row.controller << " " << ambient_C << " " << start_pct;
+        EXPECT_GE(row.gap_same_final_soc_pct, -kDpTolerance_pct)
+            << row.controller << " " << ambient_C << " " << start_pct;
       }
     }
   }

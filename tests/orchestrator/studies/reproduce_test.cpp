@@ -1,13 +1,13 @@
 // `phevsim reproduce --reduced` end to end (farm workers and logger as DDS processes,
 // then the report script with /usr/bin/python3 and matplotlib): the report names every
 // experiment and references PNGs that exist; bad arguments exit 2 before anything runs.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
 #include <chrono>
 #include <filesystem>
 #include <regex>
 #include <string>
-
-#include <gmock/gmock.h>
-#include <gtest/gtest.h>
 
 #include "services/process.h"
 #include "services/shm_cleanup.h"
@@ -15,11 +15,11 @@
 
 namespace phevsim {
 namespace {
-using ::testing::HasSubstr;
 using phevsim::testing::Process;
-using phevsim::testing::TempDir;
 using phevsim::testing::read_text;
+using phevsim::testing::TempDir;
 using phevsim::testing::test_domain;
+using ::testing::HasSubstr;
 
 // The reduced farm runs in ~20 s here; the bound leaves room for a loaded machine.
 constexpr std::chrono::milliseconds kReproduceTimeout{300000};
@@ -42,9 +42,9 @@ TEST(Reproduce, ReducedRunWritesAReportOfEveryExperimentWithItsFigures) {
   ASSERT_TRUE(p.wait(kReproduceTimeout)) << "reproduce did not finish";
   ASSERT_EQ(p.exit_status(), 0) << p.err();
   const std::string text = read_text(report);
-  for (const char* section : {"## Conventions", "## 1. EV mode on WLTC", "## 2. Constant speeds",
-                              "## 3. WLTC from 90 %: power split", "## 4. WLTC from 90, 70 and 50 % SOC",
-                              "## 5. WLTC and the Tehran cycles", "## 6. State of health"}) {
+  for (const char* section :
+       {"## Conventions", "## 1. EV mode on WLTC", "## 2. Constant speeds", "## 3. WLTC from 90 %: power split",
+        "## 4. WLTC from 90, 70 and 50 % SOC", "## 5. WLTC and the Tehran cycles", "## 6. State of health"}) {
     EXPECT_THAT(text, HasSubstr(section));
   }
   EXPECT_THAT(text, HasSubstr("8.9 kWh per litre"));

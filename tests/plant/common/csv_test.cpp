@@ -1,10 +1,10 @@
 // read_grid: the one reader of the engine, machine and cell maps.
 #include "plant/common/csv.h"
 
+#include <gtest/gtest.h>
+
 #include <fstream>
 #include <string>
-
-#include <gtest/gtest.h>
 
 #include "plant/common/error.h"
 

@@ -15,9 +15,9 @@
 #include <string>
 #include <vector>
 
-#include "plant/cycles/drive_cycle.h"
 #include "plant/common/error.h"
 #include "plant/common/units.h"
+#include "plant/cycles/drive_cycle.h"
 
 namespace phevsim {
 namespace {
@@ -123,9 +123,9 @@ constexpr double kTehranHillinessPct = 2.5;          // make_tehran_cycles.sh
 
 SynthTargets tehran_targets(const TehranRoute& r) {
   // The script passes the distance rounded to 10 m / 1000 = 5 decimals of km.
-  SynthTargets t = targets(r.total_time_s, r.stop_time_s, r.stops,
-                           std::round(r.table_distance_row / kTableDistanceUnitsPerMetre * 100.0) / 100000.0,
-                           r.max_speed_kmh);
+  SynthTargets t =
+      targets(r.total_time_s, r.stop_time_s, r.stops,
+              std::round(r.table_distance_row / kTableDistanceUnitsPerMetre * 100.0) / 100000.0, r.max_speed_kmh);
   t.average_driving_speed_kmh = r.average_speed_kmh;
   t.hilliness_rms_grade_pct = kTehranHillinessPct;
   return t;

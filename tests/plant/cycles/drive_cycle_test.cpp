@@ -95,9 +95,19 @@ constexpr double kAverageSpeedTolerance_kmh = 0.006;
 
 TEST(CycleLibrary, NamesAreTheShippedFilesSorted) {
   const auto names = library_cycle_names();
-  const std::vector<std::string> expected = {"artemis_motorway_150", "artemis_rural", "artemis_urban", "nedc",
-                                             "tehran_1", "tehran_2", "tehran_3", "tehran_4", "tehran_5",
-                                             "tehran_6", "tsdc_trip42648_grade", "udds", "wltc_class3b"};
+  const std::vector<std::string> expected = {"artemis_motorway_150",
+                                             "artemis_rural",
+                                             "artemis_urban",
+                                             "nedc",
+                                             "tehran_1",
+                                             "tehran_2",
+                                             "tehran_3",
+                                             "tehran_4",
+                                             "tehran_5",
+                                             "tehran_6",
+                                             "tsdc_trip42648_grade",
+                                             "udds",
+                                             "wltc_class3b"};
   EXPECT_EQ(names, expected);
 }
 
@@ -115,8 +125,7 @@ TEST(CycleLibrary, StatisticsMatchPublishedValues) {
     EXPECT_NEAR(stats.average_speed_kmh, ref.average_speed_kmh, kAverageSpeedTolerance_kmh);
     EXPECT_NEAR(stats.average_driving_speed_kmh, ref.average_driving_speed_kmh, kAverageSpeedTolerance_kmh);
     // 1 Hz tables: every sample counts one second, driving or standing.
-    EXPECT_NEAR(stats.driving_time_s + stats.stop_time_s, static_cast<double>(cycle.time_s.size()),
-                kTimeTolerance_s);
+    EXPECT_NEAR(stats.driving_time_s + stats.stop_time_s, static_cast<double>(cycle.time_s.size()), kTimeTolerance_s);
     // Standard cycles are flat.
     EXPECT_EQ(stats.elevation_gain_m, 0.0);
     EXPECT_EQ(stats.elevation_loss_m, 0.0);
@@ -197,8 +206,7 @@ TEST(LoadCycleCsv, RejectsBadFilesNamingTheLine) {
   expect_rejected(dir.write("one_row.csv", "time_s,speed_kmh\n\n0,0\n"), 3, "at least 2");
   expect_rejected(dir.write("steep.csv", "time_s,speed_kmh,grade_frac\n0,0,0\n1,10,0.6\n"), 3, "beyond");
   expect_rejected(dir.write("steep_down.csv", "time_s,speed_kmh,grade_frac\n0,0,0\n1,10,-0.51\n"), 3, "beyond");
-  expect_rejected(dir.write("steep_pct.csv", "time_s,speed_kmh,grade_pct\n0,0,0\n1,10,5\n2,10,55\n"), 4,
-                  "beyond");
+  expect_rejected(dir.write("steep_pct.csv", "time_s,speed_kmh,grade_pct\n0,0,0\n1,10,5\n2,10,55\n"), 4, "beyond");
   // 3.6 km/h = 1 m/s: 0.5 m travelled in the first second, then 1 m per second.
   expect_rejected(dir.write("cliff.csv", "time_s,speed_kmh,altitude_m\n0,0,100\n1,3.6,100.1\n2,3.6,101\n"), 4,
                   "beyond");
@@ -206,7 +214,8 @@ TEST(LoadCycleCsv, RejectsBadFilesNamingTheLine) {
 
 TEST(LoadCycleCsv, RejectsMissingColumns) {
   TempDir dir;
-  for (const std::string& text : {std::string("time_s,speed_mph\n0,0\n1,1\n"), std::string("t,speed_kmh\n0,0\n1,1\n")}) {
+  for (const std::string& text :
+       {std::string("time_s,speed_mph\n0,0\n1,1\n"), std::string("t,speed_kmh\n0,0\n1,1\n")}) {
     const std::string file = dir.write("columns.csv", text);
     try {
       load_cycle_csv(file);
