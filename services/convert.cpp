@@ -18,24 +18,78 @@ static_assert(sizeof(BatteryStepResult) == 14 * sizeof(double) + sizeof(double),
 static_assert(sizeof(StepRecord) == sizeof(double) + 34 * sizeof(double) + sizeof(BatteryStepResult),
               "StepRecord changed: carry the new field in StepDone");
 
-#define PHEVSIM_MEASUREMENT_DOUBLES(X)                                                                                 \
-  X(speed_mps)                                                                                                         \
-  X(target_speed_mps) X(grade_frac) X(distance_m) X(wheel_force_demand_N) X(wheel_power_demand_W) X(wheel_speed_radps) \
-      X(soc_pct) X(battery_temperature_C) X(max_discharge_power_W) X(max_charge_power_W) X(auxiliary_load_W)
+// clang-format reflows this list differently on each pass: it is kept as written.
+// clang-format off
+#define PHEVSIM_MEASUREMENT_DOUBLES(X) \
+  X(speed_mps) \
+  X(target_speed_mps) \
+  X(grade_frac) \
+  X(distance_m) \
+  X(wheel_force_demand_N) \
+  X(wheel_power_demand_W) \
+  X(wheel_speed_radps) \
+  X(soc_pct) \
+  X(battery_temperature_C) \
+  X(max_discharge_power_W) \
+  X(max_charge_power_W) \
+  X(auxiliary_load_W)
+// clang-format on
 
-#define PHEVSIM_RECORD_DOUBLES(X)                                                                                     \
-  X(speed_mps)                                                                                                        \
-  X(target_speed_mps) X(acceleration_mps2) X(distance_m) X(grade_frac) X(wheel_force_demand_N) X(wheel_force_N)       \
-      X(road_load_N) X(friction_brake_N) X(engine_speed_radps) X(engine_torque_Nm) X(front_motor_torque_Nm)           \
-          X(rear_motor_torque_Nm) X(generator_torque_Nm) X(fuel_g) X(hc_g) X(co_g) X(nox_g) X(co2_g) X(soc_pct)       \
-              X(battery_temperature_C) X(fuel_energy_J) X(battery_chemical_J) X(engine_work_J) X(engine_loss_J)       \
-                  X(generator_loss_J) X(motor_loss_J) X(gear_loss_J) X(battery_loss_J) X(auxiliary_J) X(brake_loss_J) \
-                      X(road_load_J) X(kinetic_change_J) X(unserved_battery_J)
+// clang-format off
+#define PHEVSIM_RECORD_DOUBLES(X) \
+  X(speed_mps) \
+  X(target_speed_mps) \
+  X(acceleration_mps2) \
+  X(distance_m) \
+  X(grade_frac) \
+  X(wheel_force_demand_N) \
+  X(wheel_force_N) \
+  X(road_load_N) \
+  X(friction_brake_N) \
+  X(engine_speed_radps) \
+  X(engine_torque_Nm) \
+  X(front_motor_torque_Nm) \
+  X(rear_motor_torque_Nm) \
+  X(generator_torque_Nm) \
+  X(fuel_g) \
+  X(hc_g) \
+  X(co_g) \
+  X(nox_g) \
+  X(co2_g) \
+  X(soc_pct) \
+  X(battery_temperature_C) \
+  X(fuel_energy_J) \
+  X(battery_chemical_J) \
+  X(engine_work_J) \
+  X(engine_loss_J) \
+  X(generator_loss_J) \
+  X(motor_loss_J) \
+  X(gear_loss_J) \
+  X(battery_loss_J) \
+  X(auxiliary_J) \
+  X(brake_loss_J) \
+  X(road_load_J) \
+  X(kinetic_change_J) \
+  X(unserved_battery_J)
+// clang-format on
 
-#define PHEVSIM_BATTERY_DOUBLES(X)                                                                                   \
-  X(terminal_power_W)                                                                                                \
-  X(current_A) X(terminal_voltage_V) X(ocv_V) X(chemical_power_W) X(heat_add_W) X(heat_faraday_W) X(heat_entropic_W) \
-      X(heat_hysteresis_W) X(heat_ohm_W) X(heat_ct_W) X(heat_diff_W) X(heat_total_W) X(heat_to_coolant_W)
+// clang-format off
+#define PHEVSIM_BATTERY_DOUBLES(X) \
+  X(terminal_power_W) \
+  X(current_A) \
+  X(terminal_voltage_V) \
+  X(ocv_V) \
+  X(chemical_power_W) \
+  X(heat_add_W) \
+  X(heat_faraday_W) \
+  X(heat_entropic_W) \
+  X(heat_hysteresis_W) \
+  X(heat_ohm_W) \
+  X(heat_ct_W) \
+  X(heat_diff_W) \
+  X(heat_total_W) \
+  X(heat_to_coolant_W)
+// clang-format on
 
 bool valid_mode(uint8_t mode) { return mode < kModeCount; }
 
