@@ -2,13 +2,14 @@
 
 #include <algorithm>
 
+#include "plant/common/units.h"
+
 namespace phevsim {
 namespace {
 // Nominal efficiencies used only to size the engine power from the wheel demand;
 // the plant applies the real maps.
 constexpr double kNominalMotorEfficiency = 0.88;
 constexpr double kNominalGeneratorEfficiency = 0.90;
-constexpr double kNanosecondsPerSecond = 1e9;
 }  // namespace
 
 CdcsManager::CdcsManager(const CdcsParams& params, const VehicleParams& vehicle) : params_(params), vehicle_(vehicle) {}
@@ -34,7 +35,7 @@ Command CdcsManager::update(const Measurement& m) {
     want_on = false;
   }
   if (over_ev_power) want_on = true;
-  const double held_s = static_cast<double>(m.time_ns - engine_switch_ns_) / kNanosecondsPerSecond;
+  const double held_s = static_cast<double>(m.time_ns - engine_switch_ns_) / units::kNanosecondsPerSecond;
   if (want_on != engine_on_ && (held_s >= params_.min_engine_on_s || over_ev_power)) {
     engine_on_ = want_on;
     engine_switch_ns_ = m.time_ns;

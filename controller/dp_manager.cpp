@@ -5,11 +5,10 @@
 
 #include "controllers.pb.h"
 #include "plant/common/error.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
-namespace {
-constexpr double kPercent = 100.0;
-}  // namespace
+namespace {}  // namespace
 
 DpManager::DpManager(const DpManagerParams& params, const VehicleParams& vehicle)
     : params_(params), vehicle_(vehicle) {}
@@ -31,7 +30,9 @@ void DpManager::reset(const TripInfo& trip) {
   }
   holding_ = false;
   // The same route from the same start: the (deterministic) solution stands.
-  if (trip_ && route_ == trip.route && have_initial_ && trip_->initial_soc_pct == initial_.soc_frac * kPercent) return;
+  if (trip_ && route_ == trip.route && have_initial_ &&
+      trip_->initial_soc_pct == initial_.soc_frac * units::kPercentPerFraction)
+    return;
   route_ = trip.route;
   trip_.reset();
   // Solved here, before step 0 (a solve takes seconds: never inside update()).
@@ -41,8 +42,8 @@ void DpManager::reset(const TripInfo& trip) {
 }
 
 void DpManager::solve(const BatteryState& start) {
-  trip_ = std::make_unique<DpTrip>(
-      solve_trip_dp(vehicle_, *route_, params_.options, start, terminal_min_soc_pct(start.soc_frac * kPercent)));
+  trip_ = std::make_unique<DpTrip>(solve_trip_dp(vehicle_, *route_, params_.options, start,
+                                                 terminal_min_soc_pct(start.soc_frac * units::kPercentPerFraction)));
   cost_.assign(trip_->model->controls(), 0.0);
   next_.assign(trip_->model->controls(), 0.0);
 }

@@ -25,7 +25,6 @@ constexpr int kEdgeBisections = 30;
 // A positive wheel demand is met when the powertrain delivers it to within this force
 // (the plant's driver integrator uses the same 1 N, vehicle.cpp kAntiWindupForce_N).
 constexpr double kFollowForceTolerance_N = 1.0;
-constexpr double kPercent = 100.0;
 constexpr double kKilo = 1e3;
 // Spacing of the battery tables over temperature (OCV, resistance and limits are
 // interpolated linearly between levels), K.
@@ -337,7 +336,7 @@ VehicleDpModel::VehicleDpModel(const VehicleParams& p, const SampledCycle& route
   const std::size_t points = battery_grid_.points();
   for (std::size_t t = 0; t < temperature_levels_; ++t) {
     for (std::size_t i = 0; i < points; ++i) {
-      battery_table_.push_back(battery_point(p, battery, battery_grid_.x(i) / kPercent,
+      battery_table_.push_back(battery_point(p, battery, battery_grid_.x(i) / units::kPercentPerFraction,
                                              temperature_min_K_ + kTemperatureTableStep_K * static_cast<double>(t),
                                              plant_dt_s_));
     }
@@ -428,8 +427,8 @@ VehicleDpModel::VehicleDpModel(const VehicleParams& p, const SampledCycle& route
 
 DpGrid VehicleDpModel::soc_grid() const {
   DpGrid g;
-  g.x_min = vehicle_.battery.min_soc_frac * kPercent;
-  g.x_max = vehicle_.battery.max_soc_frac * kPercent;
+  g.x_min = vehicle_.battery.min_soc_frac * units::kPercentPerFraction;
+  g.x_max = vehicle_.battery.max_soc_frac * units::kPercentPerFraction;
   // The window is a whole number of cells: the spacing is rounded to fit it.
   const double cells = std::max(1.0, std::round((g.x_max - g.x_min) / options_.soc_resolution_pct));
   g.dx = (g.x_max - g.x_min) / cells;
@@ -470,7 +469,7 @@ void VehicleDpModel::evaluate(std::size_t step, double soc_pct, double* cost, do
   const BatteryPoint b = battery_at(step, soc_pct);
   const int n = step_substeps_[step];
   const double e = b.ocv_V, r = b.resistance_ohm;
-  const double soc_per_As = -kPercent * plant_dt_s_ / capacity_As_;  // % per (A x plant step)
+  const double soc_per_As = -units::kPercentPerFraction * plant_dt_s_ / capacity_As_;  // % per (A x plant step)
   const StepControl* row = &data_[step * controls_];
   for (std::size_t u = 0; u < controls_; ++u) {
     const StepControl& c = row[u];
@@ -579,7 +578,7 @@ DpTrip solve_trip_dp(const VehicleParams& vehicle, const SampledCycle& route, co
                      const BatteryState& battery, double terminal_min_soc_pct) {
   DpTrip trip;
   trip.model = std::make_unique<VehicleDpModel>(vehicle, route, options, battery);
-  trip.initial_soc_pct = battery.soc_frac * kPercent;
+  trip.initial_soc_pct = battery.soc_frac * units::kPercentPerFraction;
   trip.terminal_min_soc_pct = terminal_min_soc_pct;
   const DpGrid grid = trip.model->soc_grid();
   if (terminal_min_soc_pct > grid.x_max) {

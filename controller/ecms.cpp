@@ -7,9 +7,7 @@
 #include "plant/common/units.h"
 
 namespace phevsim {
-namespace {
-constexpr double kPercent = 100;
-}  // namespace
+namespace {}  // namespace
 
 EcmsManager::EcmsManager(const EcmsParams& params, const VehicleParams& vehicle)
     : params_(params), vehicle_(vehicle), split_(vehicle) {
@@ -91,8 +89,8 @@ Command EcmsManager::update(const Measurement& m) {
   }
   const double progress = trip_distance_m_ > 0 ? std::clamp(m.distance_m / trip_distance_m_, 0.0, 1.0) : 1.0;
   const double soc_ref_pct = initial_soc_pct_ + (params_.final_soc_target_pct - initial_soc_pct_) * progress;
-  s_ = std::max(0.0,
-                params_.initial_equivalence_factor + params_.soc_feedback_gain * (soc_ref_pct - m.soc_pct) / kPercent);
+  s_ = std::max(0.0, params_.initial_equivalence_factor +
+                         params_.soc_feedback_gain * (soc_ref_pct - m.soc_pct) / units::kPercentPerFraction);
   signals_.equivalence_factor = s_;
   const Command best = best_command(m, s_, dt_s_, &signals_.candidate_cost_g);
   if (!std::isfinite(signals_.candidate_cost_g)) signals_.candidate_cost_g = kNoSignal;  // no candidate at all

@@ -14,8 +14,6 @@
 
 namespace phevsim {
 namespace {
-constexpr double kWPerKw = 1e3;
-constexpr double kMPerKm = 1e3;
 constexpr double kSecondsPerMinute = 60;
 
 std::unique_ptr<EnergyManager> make_fuzzy_ml(const config::FuzzyMlSpec& c, const VehicleParams& vehicle) {
@@ -24,17 +22,18 @@ std::unique_ptr<EnergyManager> make_fuzzy_ml(const config::FuzzyMlSpec& c, const
   p.rules_file = c.has_rules_file() ? c.rules_file() : default_fuzzy_rules_path();
   p.forecast_interval_s = c.forecast_interval_s();
   p.route_known = c.route_known();
-  p.declared_trip_distance_m = c.has_declared_trip_distance_km() ? c.declared_trip_distance_km() * kMPerKm : 0.0;
+  p.declared_trip_distance_m =
+      c.has_declared_trip_distance_km() ? c.declared_trip_distance_km() * units::kMetresPerKm : 0.0;
   p.min_mode_dwell_s = c.min_mode_dwell_s();
   p.mode_hysteresis = c.mode_hysteresis();
   p.final_soc_target_pct = c.final_soc_target_pct();
   p.recent_window_s = c.recent_window_min() * kSecondsPerMinute;
   p.charge_ceiling_soc_pct = c.charge_ceiling_soc_pct();
-  p.max_charge_power_W = c.max_charge_power_kw() * kWPerKw;
+  p.max_charge_power_W = c.max_charge_power_kw() * units::kWattsPerKw;
   p.sustain_equivalence_factor = c.sustain_equivalence_factor();
   p.min_equivalence_factor = c.min_equivalence_factor();
   p.soc_feedback_gain = c.soc_feedback_gain();
-  p.plan_segment_distance_m = c.plan_segment_distance_km() * kMPerKm;
+  p.plan_segment_distance_m = c.plan_segment_distance_km() * units::kMetresPerKm;
   p.engine_start_hysteresis = c.engine_start_hysteresis();
   p.series_power_levels = static_cast<int>(c.series_power_levels());
   p.parallel_torque_levels = static_cast<int>(c.parallel_torque_levels());
@@ -99,8 +98,8 @@ std::unique_ptr<EnergyManager> make_energy_manager(const config::ControllerSpec&
     p.sustain_soc_pct = c.sustain_soc_pct();
     p.sustain_band_pct = c.sustain_band_pct();
     p.parallel_min_speed_mps = c.parallel_min_speed_kmh() / units::kKmhPerMps;
-    p.ev_max_power_W = c.ev_max_power_kw() * kWPerKw;
-    p.charge_power_W = c.charge_power_kw() * kWPerKw;
+    p.ev_max_power_W = c.ev_max_power_kw() * units::kWattsPerKw;
+    p.charge_power_W = c.charge_power_kw() * units::kWattsPerKw;
     p.min_engine_on_s = c.min_engine_on_s();
     return std::make_unique<CdcsManager>(p, vehicle);
   }

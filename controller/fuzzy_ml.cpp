@@ -8,27 +8,23 @@
 
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
+#include "plant/common/units.h"
+#include "plant/cycles/drive_cycle.h"
 
 namespace phevsim {
 namespace {
 
-constexpr double kKmhPerMps = 3.6;
-constexpr double kWPerKw = 1e3;
-constexpr double kNsPerS = 1e9;
-constexpr double kPercent = 100;
-constexpr double kKelvinOffset = 273.15;
 // EV is refused this close to the battery's lowest SOC (the plant would cut the
 // motors there); regeneration is always allowed.
 constexpr double kSocFloorMargin_pct = 1.0;
 // Engine charging fades to zero over this many SOC points below the ceiling.
 constexpr double kCeilingRamp_pct = 3.0;
 // Standing below this speed (as the route features count stops).
-constexpr double kStandingSpeed_mps = 0.1 / kKmhPerMps;
 // Recent-past window: one bin per second; too little driven history falls back to a
 // nominal mixed profile (mean speed, PKE and RMS acceleration of a WLTC-like trip).
 constexpr double kBinDuration_s = 1.0;
 constexpr double kMinWindowDistance_m = 200.0;
-constexpr double kNominalMeanSpeed_mps = 46.5 / kKmhPerMps;
+constexpr double kNominalMeanSpeed_mps = 46.5 / units::kKmhPerMps;
 constexpr double kNominalPke_m_per_s2 = 0.3;
 constexpr double kNominalRmsAcceleration_mps2 = 0.5;
 // Plan segments are never shorter than this (a declared segment length of 0).
@@ -157,7 +153,8 @@ FuzzyMlManager::FuzzyMlManager(const FuzzyMlParams& params, const VehicleParams&
       selector_(params.rules_file.empty() ? default_fuzzy_rules_path() : params.rules_file),
       forecaster_(std::move(forecaster)) {
   if (!forecaster_) throw Error(ErrorCode::kConfig, "fuzzy_ml: no SOC forecaster");
-  forecast_interval_ns_ = static_cast<uint64_t>(std::llround(params.forecast_interval_s * kNsPerS));
+  forecast_interval_ns_ =
+      static_cast<uint64_t>(std::llround(params.forecast_interval_s * units::kNanosecondsPerSecond));
   if (forecast_interval_ns_ == 0) forecast_interval_ns_ = 1;
 }
 
@@ -204,14 +201,14 @@ void FuzzyMlManager::reset(const TripInfo& trip) {
 
 void FuzzyMlManager::record_past(const Measurement& m) {
   if (have_previous_ && m.time_ns > previous_.time_ns) {
-    const uint64_t bin_ns = static_cast<uint64_t>(kBinDuration_s * kNsPerS);
+    const uint64_t bin_ns = static_cast<uint64_t>(kBinDuration_s * units::kNanosecondsPerSecond);
     if (m.time_ns - bin_start_ns_ >= bin_ns) {
       bin_index_ = (bin_index_ + 1) % bins_.size();
       bins_[bin_index_] = Bin{};
       bin_start_ns_ = m.time_ns;
     }
     Bin& bin = bins_[bin_index_];
-    const double dt_s = static_cast<double>(m.time_ns - previous_.time_ns) / kNsPerS;
+    const double dt_s = static_cast<double>(m.time_ns - previous_.time_ns) / units::kNanosecondsPerSecond;
     const double v0 = previous_.speed_mps, v1 = m.speed_mps;
     const double distance_m = std::max(0.0, m.distance_m - previous_.distance_m);
     const double a_mps2 = (v1 - v0) / dt_s;
@@ -221,8 +218,8 @@ void FuzzyMlManager::record_past(const Measurement& m) {
     bin.pke_m2ps2 += std::max(0.0, 0.5 * (v1 * v1 - v0 * v0));
     bin.accel_sq_sum += a_mps2 * a_mps2;
     bin.samples += 1;
-    bin.stop_time_s += v0 < kStandingSpeed_mps ? dt_s : 0.0;
-    bin.stops += (v0 >= kStandingSpeed_mps && v1 < kStandingSpeed_mps) ? 1.0 : 0.0;
+    bin.stop_time_s += v0 < kStandingBelow_mps ? dt_s : 0.0;
+    bin.stops += (v0 >= kStandingBelow_mps && v1 < kStandingBelow_mps) ? 1.0 : 0.0;
     bin.gain_m += std::max(0.0, rise_m);
     bin.loss_m += std::max(0.0, -rise_m);
     bin.max_speed_mps = std::max(bin.max_speed_mps, v1);
@@ -279,7 +276,7 @@ StateFeatures FuzzyMlManager::state_of(const Measurement& m) const {
   state.soc_pct = m.soc_pct;
   state.soh_pct = trip_.initial_soh_pct;
   state.battery_temperature_C = m.battery_temperature_C;
-  state.ambient_temperature_C = vehicle_.ambient_K - kKelvinOffset;
+  state.ambient_temperature_C = vehicle_.ambient_K - units::kKelvinOffset;
   state.payload_kg = trip_.payload_kg;
   state.auxiliary_load_W = m.auxiliary_load_W;
   return state;
@@ -331,7 +328,7 @@ void FuzzyMlManager::forecast(const Measurement& m) {
 
 bool FuzzyMlManager::ev_feasible(const Measurement& m) const {
   if (m.wheel_force_demand_N <= 0) return true;
-  if (m.soc_pct <= vehicle_.battery.min_soc_frac * kPercent + kSocFloorMargin_pct) return false;
+  if (m.soc_pct <= vehicle_.battery.min_soc_frac * units::kPercentPerFraction + kSocFloorMargin_pct) return false;
   return split_.evaluate(m, split_.ev()).feasible;
 }
 
@@ -348,7 +345,7 @@ double FuzzyMlManager::equivalence_factor(double soc_pct, double soc_ref_pct, do
   const double r = std::clamp(plan_ratio, 0.0, 1.0);
   const double base =
       params_.sustain_equivalence_factor - (params_.sustain_equivalence_factor - params_.min_equivalence_factor) * r;
-  return std::max(0.0, base + params_.soc_feedback_gain * (soc_ref_pct - soc_pct) / kPercent);
+  return std::max(0.0, base + params_.soc_feedback_gain * (soc_ref_pct - soc_pct) / units::kPercentPerFraction);
 }
 
 Command FuzzyMlManager::update(const Measurement& m) {
@@ -362,8 +359,8 @@ Command FuzzyMlManager::update(const Measurement& m) {
   // r = 0, a start at or below the target: hold the target).
   const double target = params_.final_soc_target_pct;
   soc_ref_pct_ = target + plan_ratio_ * need_remaining_pct_;
-  activation_ = selector_.evaluate(m.speed_mps * kKmhPerMps, m.soc_pct - soc_ref_pct_, soc_pred_pct_ - target,
-                                   m.wheel_power_demand_W / kWPerKw);
+  activation_ = selector_.evaluate(m.speed_mps * units::kKmhPerMps, m.soc_pct - soc_ref_pct_, soc_pred_pct_ - target,
+                                   m.wheel_power_demand_W / units::kWattsPerKw);
 
   const bool ev_ok = ev_feasible(m);
   Mode wanted = activation_.degree[static_cast<int>(activation_.best)] > 0 ? activation_.best : mode_;
@@ -380,7 +377,7 @@ Command FuzzyMlManager::update(const Measurement& m) {
   }
   const bool forced = mode_ == Mode::kEv && !ev_ok;
   if (wanted != mode_ && !forced) {
-    const double held_s = static_cast<double>(m.time_ns - mode_since_ns_) / kNsPerS;
+    const double held_s = static_cast<double>(m.time_ns - mode_since_ns_) / units::kNanosecondsPerSecond;
     const double needed = params_.mode_hysteresis + (mode_ == Mode::kEv ? params_.engine_start_hysteresis : 0.0);
     const bool clear_winner =
         activation_.degree[static_cast<int>(wanted)] >= activation_.degree[static_cast<int>(mode_)] + needed;

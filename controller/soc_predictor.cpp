@@ -12,15 +12,12 @@
 
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
+#include "plant/common/units.h"
+#include "plant/cycles/drive_cycle.h"
 
 namespace phevsim {
 namespace {
 
-constexpr double kKmhPerMps = 3.6;
-// Below this speed the vehicle is standing (paper Table 2; the same threshold as cycle_stats).
-constexpr double kStandingSpeedKmh = 0.1;
-constexpr double kStandingSpeedMps = kStandingSpeedKmh / kKmhPerMps;
-constexpr double kNsPerS = 1e9;
 // Agreement required between the plain forward pass and libtorch's, relative to
 // max(1 SOC point, |value|): both run in double, so only summation order differs.
 constexpr double kForwardRelativeTolerance = 1e-5;
@@ -28,8 +25,6 @@ constexpr double kForwardRelativeTolerance = 1e-5;
 constexpr int kFormatVersion = 0, kFormatFeatures = 1, kFormatLayers = 2, kFormatActivation = 3, kFormatResidual = 4,
               kFormatFields = 5;
 constexpr int64_t kActivationRelu = 0, kActivationTanh = 1;
-
-bool standing(double speed_mps) { return speed_mps < kStandingSpeedMps; }
 
 int floor_log2(uint64_t n) { return 63 - __builtin_clzll(n); }
 
@@ -92,7 +87,7 @@ RouteFeatureIndex::RouteFeatureIndex(const SampledCycle& cycle) {
     throw Error(ErrorCode::kInput, "route features of cycle '" + cycle.name +
                                        "': needs at least 2 samples of speed, grade and distance and a step > 0");
   }
-  dt_s_ = static_cast<double>(cycle.step_ns) / kNsPerS;
+  dt_s_ = static_cast<double>(cycle.step_ns) / units::kNanosecondsPerSecond;
   speed_mps_ = cycle.speed_mps;
   distance_m_ = cycle.distance_m;
   pke_.assign(n, 0.0);
@@ -107,8 +102,8 @@ RouteFeatureIndex::RouteFeatureIndex(const SampledCycle& cycle) {
     pke_[k] = pke_[k - 1] + std::max(0.0, 0.5 * (v1 * v1 - v0 * v0));
     const double a_mps2 = (v1 - v0) / dt_s_;
     accel_sq_[k] = accel_sq_[k - 1] + a_mps2 * a_mps2;
-    stop_time_s_[k] = stop_time_s_[k - 1] + (standing(v0) ? dt_s_ : 0.0);
-    stops_[k] = stops_[k - 1] + (!standing(v0) && standing(v1) ? 1.0 : 0.0);
+    stop_time_s_[k] = stop_time_s_[k - 1] + (is_standing(v0) ? dt_s_ : 0.0);
+    stops_[k] = stops_[k - 1] + (!is_standing(v0) && is_standing(v1) ? 1.0 : 0.0);
     const double rise_m = cycle.grade_frac[k] * (cycle.distance_m[k] - cycle.distance_m[k - 1]);
     gain_m_[k] = gain_m_[k - 1] + std::max(0.0, rise_m);
     loss_m_[k] = loss_m_[k - 1] + std::max(0.0, -rise_m);

@@ -36,13 +36,13 @@
 #include "orchestrator/core/runner.h"
 #include "orchestrator/core/summary.h"
 #include "plant/common/error.h"
+#include "plant/common/units.h"
+#include "plant/cycles/drive_cycle.h"
 #include "scenario.pb.h"
 
 namespace phevsim {
 namespace {
 
-constexpr double kNsPerS = 1e9;
-constexpr double kPercent = 100;
 // Drivability bound of the objective: above this many starts per km a trip is penalised
 // (the target is 0.5 on trips from a full battery; the margin covers the evaluation
 // trips' difference). Charge-sustaining runs from 30 % on short urban cycles are held to
@@ -242,7 +242,7 @@ results::RunSummary run(LoadedScenario& scenario, const config::ControllerSpec& 
   *scenario.spec.mutable_controller() = c;
   Simulation sim = make_simulation(scenario);
   if (auto* dp = dynamic_cast<DpManager*>(sim.manager.get())) dp->set_initial_battery(sim.state.battery);
-  const double dt_s = static_cast<double>(scenario.sampled.step_ns) / kNsPerS;
+  const double dt_s = static_cast<double>(scenario.sampled.step_ns) / units::kNanosecondsPerSecond;
   SummaryBuilder summary(scenario.spec.name(), scenario.sampled.name, c.name(), dt_s);
   run_steps(sim, scenario.sampled, {&summary});
   return summary.finish(sim.params, sim.state);
@@ -279,7 +279,7 @@ Score score(Context& ctx, const std::vector<double>& x) {
     s.runs.push_back(run(ctx.scenarios[i], c));
     const results::RunSummary& r = s.runs.back();
     const double ref = ctx.reference[i].fuel_soc_corrected_l_per_100km();
-    const double gap = ref > 0 ? kPercent * (r.fuel_soc_corrected_l_per_100km() / ref - 1) : 0.0;
+    const double gap = ref > 0 ? units::kPercentPerFraction * (r.fuel_soc_corrected_l_per_100km() / ref - 1) : 0.0;
     s.gap_pct.push_back(gap);
     sum += gap;
     worst = std::max(worst, gap);
