@@ -29,6 +29,7 @@ find_package(Torch REQUIRED)
 if(PHEVSIM_WITH_DDS)
   find_package(fastcdr REQUIRED)
   find_package(fastrtps REQUIRED)
+  find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # content hashes of farm assignments (services)
 endif()
 
 # Run-time data (cycles, maps, vehicles, scenarios): PHEVSIM_DATA_DIR, else found from

@@ -9,7 +9,7 @@ set -euo pipefail
 RUNTIME_PACKAGES=(
   libeigen3-dev libprotobuf-dev libspdlog-dev
   libfuzzylite-dev libtorch-dev libcli11-dev libtinyxml2-dev
-  libfastrtps-dev libfastcdr-dev
+  libfastrtps-dev libfastcdr-dev libssl3
   python3 python3-numpy python3-matplotlib
 )
 # What building and testing it needs besides.
@@ -17,7 +17,7 @@ BUILD_PACKAGES=(
   build-essential cmake ninja-build pkg-config dpkg-dev
   protobuf-compiler
   libgtest-dev libgmock-dev libbenchmark-dev
-  libnlopt-cxx-dev clang-format
+  libnlopt-cxx-dev clang-format libssl-dev
   fastddsgen fastdds-tools
   iproute2 procps util-linux
   python3-dev pybind11-dev python3-pybind11 python3-pytest

@@ -1,8 +1,9 @@
 # Installing and packaging phevsim (docs/user-guide.md, "Install and package").
 # `cmake --install` puts
 #   bin/phevsim                              the program (with DDS)
-#   share/phevsim/<repository path>          the data library data_root() serves, at the
-#                                            same paths as in the repository
+#   share/phevsim/<repository path>          the data library data_root() serves, and the
+#                                            figure scripts the commands run, at the same
+#                                            paths as in the repository
 #   lib/libphevsim_*.a, include/phevsim/     the libraries and public headers
 #   lib/cmake/phevsim/phevsimConfig.cmake    the CMake package: phevsim::common, ::idl,
 #                                            ::plant, ::controller, ::sim
@@ -19,6 +20,12 @@ foreach(data_dir plant/data controller/data orchestrator/data)
   get_filename_component(parent ${data_dir} DIRECTORY)
   install(DIRECTORY ${PROJECT_SOURCE_DIR}/${data_dir} DESTINATION ${CMAKE_INSTALL_DATADIR}/phevsim/${parent}
           COMPONENT phevsim)
+endforeach()
+# The figure scripts the commands run (`phevsim plot`, `procedure`, `reproduce`), under
+# their repository paths as the commands name them.
+foreach(script orchestrator/studies/plot_runs.py docs/procedures/plot_procedure.py docs/reproduction/make_report.py)
+  get_filename_component(parent ${script} DIRECTORY)
+  install(FILES ${PROJECT_SOURCE_DIR}/${script} DESTINATION ${CMAKE_INSTALL_DATADIR}/phevsim/${parent} COMPONENT phevsim)
 endforeach()
 
 # The exported libraries: the model, the managers and the in-process runner (no DDS).

@@ -71,6 +71,10 @@ constexpr const char* kFarmProgress = "phevsim/farm_progress";
 // Exhaust aftertreatment (issue 17): kLog and kBatch QoS.
 constexpr const char* kAftertreatment = "phevsim/aftertreatment";
 constexpr const char* kAftertreatmentBatch = "phevsim/aftertreatment_batch";
+
+// Self-contained farm assignments (issue 13): kLog QoS.
+constexpr const char* kFileRequest = "phevsim/file_request";
+constexpr const char* kFileChunk = "phevsim/file_chunk";
 }  // namespace topic
 
 // Sizes of the QoS. max_instances must be sized: Fast DDS' default of 10 keyed

@@ -27,6 +27,7 @@
 #include "plant/common/error.h"
 #include "plant/common/units.h"
 #include "scenario.pb.h"
+#include "services/content_store.h"
 #include "services/convert.h"
 #include "services/scenario_host.h"
 #include "services/service_common.h"
@@ -274,7 +275,9 @@ class LoggerService {
       if (it != farm_logs_.end() && it->second->attempt >= a.attempt()) continue;
       farm_logs_.erase(id);
       try {
-        farm_logs_[id] = std::make_unique<HostedLog>(load_scenario_spec(scenario_of(a), "scenario " + id),
+        // The farm's store is this host's: every file it names is here (docs/farms.md).
+        farm_logs_[id] = std::make_unique<HostedLog>(
+            load_scenario_spec(localize_scenario(scenario_of(a), content_), "scenario " + id),
                                                      a.write_files(), a.output_dir().to_string(), a.attempt());
       } catch (const std::exception& e) {
         publish_summary(id, 0, nullptr, load_failure("logger", e));
@@ -486,6 +489,7 @@ class LoggerService {
   std::vector<dds::StepDone> steps_;
   std::vector<dds::ControllerSignals> signals_in_;
   std::map<std::string, std::unique_ptr<HostedLog>> farm_logs_;
+  ContentStore content_{ContentStore::default_dir()};  // the farm's files by content
   std::map<std::string, std::vector<dds::StepBatch>> early_;
   std::map<std::string, std::vector<dds::AftertreatmentBatch>> early_aftertreatment_;
   std::vector<dds::Aftertreatment> aftertreatment_in_;

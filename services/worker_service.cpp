@@ -27,7 +27,9 @@
 #include "phevsim_ddsPubSubTypes.h"
 #include "plant/common/error.h"
 #include "scenario.pb.h"
+#include "services/content_store.h"
 #include "services/convert.h"
+#include "services/file_transfer.h"
 #include "services/service_common.h"
 
 namespace phevsim::services {
@@ -79,11 +81,12 @@ bool parse_worker_args(const std::vector<std::string>& args, WorkerOptions* out)
 using FarmId = eprosima::fastrtps::rtps::GuidPrefix_t;  // the farm's participant
 
 struct Lane {
-  Lane(const dds::LaneAssignment& a, const FarmId& from)
+  // `spec`: the assignment's scenario with its files in the worker's store.
+  Lane(const dds::LaneAssignment& a, const FarmId& from, config::ScenarioSpec spec)
       : id(id_of(a)),
         attempt(a.attempt()),
         farm(from),
-        scenario(load_scenario_spec(scenario_of(a), "scenario " + id)),
+        scenario(load_scenario_spec(std::move(spec), "scenario " + id)),
         sim(make_simulation(scenario)) {
     begin(sim, {});
   }
@@ -145,7 +148,7 @@ class Departures final : public eprosima::fastdds::dds::DomainParticipantListene
 
 // The worker's participant and endpoints.
 struct WorkerNode {
-  WorkerNode(const WorkerOptions& o, Departures* departures)
+  WorkerNode(const WorkerOptions& o, Departures* departures, ContentStore& store)
       : node(o.service.domain_id, "worker:" + o.name, o.service.group, departures),
         status(node.writer<dds::WorkerStatusPubSubType>(topic::kWorkerStatus, TopicKind::kState)),
         assignments(node.reader<dds::LaneAssignmentPubSubType>(topic::kLaneAssignment, TopicKind::kLog)),
@@ -153,7 +156,8 @@ struct WorkerNode {
         report(node.writer<dds::WorkerReportPubSubType>(topic::kWorkerReport, TopicKind::kStep)),
         batch(node.writer<dds::StepBatchPubSubType>(topic::kStepBatch, TopicKind::kBatch)),
         aftertreatment_batch(
-            node.writer<dds::AftertreatmentBatchPubSubType>(topic::kAftertreatmentBatch, TopicKind::kBatch)) {}
+            node.writer<dds::AftertreatmentBatchPubSubType>(topic::kAftertreatmentBatch, TopicKind::kBatch)),
+        files(node, store, o.name) {}
   Node node;
   Writer<dds::WorkerStatus>& status;
   Reader<dds::LaneAssignment>& assignments;
@@ -161,11 +165,15 @@ struct WorkerNode {
   Writer<dds::WorkerReport>& report;
   Writer<dds::StepBatch>& batch;
   Writer<dds::AftertreatmentBatch>& aftertreatment_batch;
+  FileFetcher files;  // the files of assignments, by content
 };
 
 class WorkerService {
  public:
-  explicit WorkerService(const WorkerOptions& o) : options_(o), dds_(std::make_unique<WorkerNode>(o, &departures_)) {
+  explicit WorkerService(const WorkerOptions& o)
+      : options_(o),
+        store_(ContentStore::default_dir()),
+        dds_(std::make_unique<WorkerNode>(o, &departures_, store_)) {
     batch_out_.steps().reserve(dds::kStepsPerBatchMax);
     aftertreatment_out_.samples().reserve(dds::kStepsPerBatchMax);
   }
@@ -176,6 +184,7 @@ class WorkerService {
     while (!stop_requested()) {
       dds_->node.inbox().wait_for(std::chrono::milliseconds(kPollPeriod_ms));
       handle_departures();
+      dds_->files.receive();
       handle_assignments();
       handle_ticks();
     }
@@ -233,13 +242,14 @@ class WorkerService {
       dds_.reset();
       finished_.clear();  // instances of the old writer
       departures_.reset();
-      dds_ = std::make_unique<WorkerNode>(options_, &departures_);
+      dds_ = std::make_unique<WorkerNode>(options_, &departures_, store_);
       announce(dds::WORKER_READY);
     }
   }
 
   // Assignments wait (in arrival order) while every lane is taken: by a farm that has
-  // just gone and whose lease has not run out yet, or by another farm on the group.
+  // just gone and whose lease has not run out yet, or by another farm on the group;
+  // and while files they name are on their way from the farm (FileFetcher).
   // They start as lanes free up; a farm that leaves takes its waiting ones with it.
   void handle_assignments() {
     received_.clear();
@@ -269,7 +279,12 @@ class WorkerService {
         continue;
       }
       try {
-        lanes_[id] = std::make_unique<Lane>(a, farm);
+        const config::ScenarioSpec shipped = scenario_of(a);
+        if (!dds_->files.ready(shipped)) {
+          waiting_.emplace_back(a, farm);
+          continue;
+        }
+        lanes_[id] = std::make_unique<Lane>(a, farm, localize_scenario(shipped, store_));
         link(farm);
         spdlog::info("lane {} attempt {} ({} steps)", id, a.attempt(), lanes_[id]->scenario.sampled.steps);
       } catch (const std::exception& e) {
@@ -416,6 +431,7 @@ class WorkerService {
 
   WorkerOptions options_;
   Departures departures_;
+  ContentStore store_;  // this host's files by content, kept for the next farm
   std::unique_ptr<WorkerNode> dds_;
   std::map<std::string, std::unique_ptr<Lane>> lanes_;
   std::map<FarmId, FarmLink> farms_;

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <functional>
 #include <fstream>
 #include <memory>
 #include <regex>
@@ -193,28 +194,36 @@ struct Validator {
 // Rewrites every (is_file) string field as an absolute path, so that what a message
 // names no longer depends on the folder of the file it was read from.
 void absolutize_files(pb::Message* m, const std::string& base_dir) {
+  for_each_file_field(m, [&](const pb::FieldDescriptor& f, std::string* file) {
+    const DataFileLocation found = find_data_file(base_dir, *file, f.options().GetExtension(config::library_dir));
+    const std::filesystem::path p =
+        std::filesystem::absolute(found.path.empty() ? join_path(base_dir, *file) : found.path);
+    *file = p.lexically_normal().string();
+  });
+}
+
+}  // namespace
+
+void for_each_file_field(pb::Message* m,
+                         const std::function<void(const pb::FieldDescriptor&, std::string*)>& visit) {
   const auto* d = m->GetDescriptor();
   const auto* r = m->GetReflection();
   for (int i = 0; i < d->field_count(); ++i) {
     const auto* f = d->field(i);
     if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
       if (f->is_repeated()) {
-        for (int k = 0; k < r->FieldSize(*m, f); ++k) absolutize_files(r->MutableRepeatedMessage(m, f, k), base_dir);
+        for (int k = 0; k < r->FieldSize(*m, f); ++k) for_each_file_field(r->MutableRepeatedMessage(m, f, k), visit);
       } else if (r->HasField(*m, f)) {
-        absolutize_files(r->MutableMessage(m, f), base_dir);
+        for_each_file_field(r->MutableMessage(m, f), visit);
       }
     } else if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_STRING && !f->is_repeated() &&
                f->options().GetExtension(config::is_file) && r->HasField(*m, f)) {
-      const std::string& file = r->GetString(*m, f);
-      const DataFileLocation found = find_data_file(base_dir, file, f->options().GetExtension(config::library_dir));
-      const std::filesystem::path p =
-          std::filesystem::absolute(found.path.empty() ? join_path(base_dir, file) : found.path);
-      r->SetString(m, f, p.lexically_normal().string());
+      std::string file = r->GetString(*m, f);
+      visit(*f, &file);
+      r->SetString(m, f, file);
     }
   }
 }
-
-}  // namespace
 
 std::string parent_dir(const std::string& path) {
   const auto slash = path.find_last_of('/');

@@ -5,6 +5,7 @@
 
 #include <google/protobuf/message.h>
 
+#include <functional>
 #include <string>
 
 #include "plant/cycles/drive_cycle.h"
@@ -28,6 +29,11 @@ void validate_config(const std::string& where, const std::string& base_dir, goog
 // a typo's reach (about one edit in three characters): the "did you mean" of an
 // unknown field.
 std::string nearest_field_name(const google::protobuf::Descriptor& message, const std::string& name);
+
+// Calls `visit` with every (is_file) string field set in `message` and its nested
+// messages (the field and its value, which `visit` may rewrite).
+void for_each_file_field(google::protobuf::Message* message,
+                         const std::function<void(const google::protobuf::FieldDescriptor&, std::string*)>& visit);
 
 // The folder of a path ("." for a bare file name).
 std::string parent_dir(const std::string& path);

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <deque>
 #include <cstdio>
 #include <fstream>
 #include <iostream>
@@ -19,6 +20,7 @@
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
 #include "plant/common/files.h"
+#include "services/content_store.h"
 #include "services/dds_setup.h"
 
 namespace phevsim {
@@ -195,6 +197,10 @@ FarmOutcome run_farm_request(const FarmRequest& request) {
   const std::string tag = std::to_string(::getpid());
   std::vector<FarmJob> jobs;
   std::vector<size_t> job_scenario;
+  // What the workers receive: each scenario with its files by content (a worker host
+  // needs the program and nothing else, docs/farms.md), shipped from this host's store.
+  services::ContentStore content(services::ContentStore::default_dir());
+  std::deque<config::ScenarioSpec> shipped;  // FarmJob points into it: never moved
   for (const auto& s : farm.scenarios) {
     if (table.finished(s.index)) continue;
     const std::string dir = scenario_dir(out_dir, s);
@@ -207,7 +213,8 @@ FarmOutcome run_farm_request(const FarmRequest& request) {
       write_file_atomically(join_path(dir, "scenario.pbtxt"), text);
     }
     // The DDS key: short, unique in the farm, and told apart from other farms' by the tag.
-    jobs.push_back(FarmJob{"s" + std::to_string(s.index + 1) + "." + tag, &s.spec, dir, s.steps});
+    shipped.push_back(services::bundle_scenario(s.spec, content));
+    jobs.push_back(FarmJob{"s" + std::to_string(s.index + 1) + "." + tag, &shipped.back(), dir, s.steps});
     job_scenario.push_back(s.index);
   }
 
@@ -221,6 +228,7 @@ FarmOutcome run_farm_request(const FarmRequest& request) {
     o.group = !request.group.empty() ? request.group : local ? "farm-" + std::to_string(::getpid()) : "";
     o.write_files = request.write_files;
     o.name = farm.spec.name();
+    o.content = &content;
     if (!request.quiet) {
       std::fprintf(stderr, "phevsim farm: %s on DDS domain %d, partition %s: watch it with `%s`\n", o.name.c_str(),
                    o.domain_id, o.group.empty() ? "(default)" : o.group.c_str(),

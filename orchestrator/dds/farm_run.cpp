@@ -16,6 +16,7 @@
 #include "phevsim_ddsPubSubTypes.h"
 #include "plant/common/error.h"
 #include "services/convert.h"
+#include "services/file_transfer.h"
 #include "services/node.h"
 #include "services/service_common.h"
 
@@ -106,6 +107,7 @@ class FarmScheduler {
         summary_(node_.reader<dds::ScenarioSummaryPubSubType>(topic::kScenarioSummary, TopicKind::kState)),
         logged_(node_.reader<dds::LoggerProgressPubSubType>(topic::kLoggerProgress, TopicKind::kStep)),
         watched_(node_.writer<dds::FarmProgressPubSubType>(topic::kFarmProgress, TopicKind::kState)),
+        files_(node_, *o.content),
         track_(jobs.size()),
         seq_base_(random_seq_base()) {
     for (size_t i = 0; i < jobs.size(); ++i) {
@@ -130,6 +132,7 @@ class FarmScheduler {
       }
       if (departures_.gone(logger_)) throw Error(ErrorCode::kRuntime, "the logger left the farm");
       handle_status();
+      files_.serve();
       handle_reports();
       handle_logged();
       handle_summaries();
@@ -461,6 +464,7 @@ class FarmScheduler {
   services::Reader<dds::ScenarioSummary>& summary_;
   services::Reader<dds::LoggerProgress>& logged_;
   services::Writer<dds::FarmProgress>& watched_;
+  services::FileServer files_;  // the jobs' files, for workers that lack them
   dds::FarmProgress watched_out_;
   std::vector<dds::LoggerProgress> logged_in_;
   std::vector<JobTrack> track_;

@@ -14,10 +14,13 @@
 #include "scenario.pb.h"
 
 namespace phevsim {
+namespace services {
+class ContentStore;
+}
 
 struct FarmJob {
   std::string id;                    // DDS key, unique in the farm, <= 63 characters
-  const config::ScenarioSpec* spec;  // validated, files absolute; outlives the run
+  const config::ScenarioSpec* spec;  // as shipped (services::bundle_scenario); outlives the run
   std::string output_dir;            // absolute
   uint64_t steps = 0;
 };
@@ -60,6 +63,9 @@ struct FarmRunOptions {
   int worker_wait_ms = 60000;    // no usable worker for this long while scenarios wait
   int stall_timeout_ms = 30000;  // a worker that answers no tick for this long is lost
   uint32_t max_attempts = 3;
+  // Holds every file the jobs name (bundle_scenario); the farm answers workers' requests
+  // for them from it. Not null; outlives the run.
+  const services::ContentStore* content = nullptr;
 };
 constexpr int kProgressPeriod_ms = 250;
 

@@ -11,13 +11,14 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <iterator>
 
 #include "plant/common/error.h"
 
 namespace phevsim {
 
 void write_file_atomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".partial";
+  const std::string tmp = path + kPartialSuffix + std::to_string(::getpid());
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw Error(ErrorCode::kIo, path + ": cannot write");
@@ -50,6 +51,14 @@ void make_directories(const std::string& path) {
 
 std::string absolute_normal_path(const std::string& path) {
   return std::filesystem::absolute(path).lexically_normal().string();
+}
+
+std::string read_file(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error(ErrorCode::kInput, path + ": cannot open file");
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (in.bad()) throw Error(ErrorCode::kInput, path + ": read failed");
+  return bytes;
 }
 
 bool file_exists(const std::string& path) {

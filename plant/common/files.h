@@ -7,10 +7,15 @@
 
 namespace phevsim {
 
-// Writes `text` to `path` through `path`.partial and a rename: `path` is either the
-// old file or the whole new one. Throws Error(kIo) naming the path; nothing is left
-// behind on failure.
+// Writes `text` to `path` through `path`.partial.<pid> and a rename: `path` is either
+// the old file or the whole new one, also when several processes write the same path
+// at once (a content cache shared by a farm's processes). Throws Error(kIo) naming the
+// path; nothing is left behind on failure.
+constexpr const char* kPartialSuffix = ".partial.";
 void write_file_atomically(const std::string& path, const std::string& text);
+
+// The whole file as bytes; throws Error(kInput) naming the path.
+std::string read_file(const std::string& path);
 
 // Creates a folder and its parents (existing ones are fine); throws Error(kIo).
 void make_directories(const std::string& path);

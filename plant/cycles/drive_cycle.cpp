@@ -168,14 +168,16 @@ std::vector<std::string> library_cycle_names() {
   return names;
 }
 
-DriveCycle library_cycle(const std::string& name) {
+std::string library_cycle_file(const std::string& name) {
   const auto names = library_cycle_names();
   if (std::find(names.begin(), names.end(), name) == names.end()) {
     throw Error(ErrorCode::kInput, "unknown drive cycle '" + name + "'; library cycles: " + join_names(names) +
                                        " (or give the path of a CSV file)");
   }
-  return load_cycle_csv(join_path(cycle_library_dir(), name + kCycleExtension));
+  return join_path(cycle_library_dir(), name + kCycleExtension);
 }
+
+DriveCycle library_cycle(const std::string& name) { return load_cycle_csv(library_cycle_file(name)); }
 
 bool names_cycle_file(const std::string& name_or_file) {
   const std::string extension = kCycleExtension;

@@ -31,6 +31,9 @@ std::string cycle_library_dir();
 std::vector<std::string> library_cycle_names();
 // Throws Error(kInput) listing the valid names when `name` is unknown.
 DriveCycle library_cycle(const std::string& name);
+// The CSV file of a library cycle (load_cycle_csv of it is library_cycle); throws as
+// library_cycle does.
+std::string library_cycle_file(const std::string& name);
 // A cycle named by a user: a CSV file when the argument looks like a path (it contains
 // a '/' or ends in ".csv"), else a library name. A bare word is never looked up in the
 // working folder, so a stray file cannot shadow a library cycle.

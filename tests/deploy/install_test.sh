@@ -5,7 +5,8 @@
 #                                                (and the installed Python module) from an
 #                                                unrelated folder, the source tree hidden by a
 #                                                private mount namespace: byte-identical to the
-#                                                build tree's run
+#                                                build tree's run; the installed `phevsim plot`
+#                                                draws it
 #   install_test.sh downstream BUILD_DIR STAGE   tests/deploy/downstream: find_package(phevsim),
 #                                                built against STAGE, steps the plant
 #   install_test.sh deb        BUILD_DIR STAGE   cpack -G DEB; dpkg -I lists install-deps.sh's
@@ -23,7 +24,9 @@ case "$step" in
     rm -rf "$stage"
     cmake --install "$build" --prefix "$stage" >/dev/null
     for f in bin/phevsim share/phevsim/$scenario_rel share/phevsim/plant/data/cycles/wltc_class3b.csv \
-             share/phevsim/controller/data/fuzzy_mode.fll lib/cmake/phevsim/phevsimConfig.cmake \
+             share/phevsim/controller/data/fuzzy_mode.fll share/phevsim/orchestrator/studies/plot_runs.py \
+             share/phevsim/docs/procedures/plot_procedure.py share/phevsim/docs/reproduction/make_report.py \
+             lib/cmake/phevsim/phevsimConfig.cmake \
              include/phevsim/plant/vehicle.h include/phevsim/results.pb.h; do
       [ -e "$stage/$f" ] || { echo "install_test: $f not installed" >&2; exit 1; }
     done
@@ -43,6 +46,8 @@ case "$step" in
       if [ -e "$2/CMakeLists.txt" ]; then echo "install_test: source tree still visible" >&2; exit 1; fi
       cd "$1/elsewhere"
       "$3/bin/phevsim" run --in-process "$3/share/phevsim/$4" --out "$1/installed" >/dev/null
+      "$3/bin/phevsim" plot "$1/installed" --out "$1/installed.png" >/dev/null
+      [ -s "$1/installed.png" ] || { echo "install_test: the installed phevsim plot wrote no figure" >&2; exit 1; }
       PYTHONPATH="$(echo "$3"/lib/python3*/dist-packages)" /usr/bin/python3 -c "
 import sys, phevsim
 r = phevsim.run(sys.argv[1], out=sys.argv[2])
@@ -54,7 +59,7 @@ assert phevsim.data_root() == sys.argv[3], phevsim.data_root()
         cmp "$work/build_tree/$f" "$work/$run/$f" || { echo "install_test: $run/$f differs" >&2; exit 1; }
       done
     done
-    echo "install_test: installed program and Python module, source hidden: trace.csv and summary.json byte-identical"
+    echo "install_test: installed program and Python module, source hidden: trace.csv and summary.json byte-identical; phevsim plot works"
     ;;
   downstream)
     work="$(mktemp -d /tmp/phevsim-downstream-XXXXXX)"

@@ -42,6 +42,18 @@ inline std::string read_text(const std::string& path) {
   return s.str();
 }
 
+// True when a write of `path` left its temporary file behind (write_file_atomically's
+// `path`.partial.<pid>).
+inline bool left_partial_file(const std::string& path) {
+  const std::filesystem::path p(path);
+  const std::string stem = p.filename().string() + ".partial";
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator(p.parent_path(), ec)) {
+    if (entry.path().filename().string().rfind(stem, 0) == 0) return true;
+  }
+  return false;
+}
+
 inline std::string source_path(const std::string& relative) { return std::string(PHEVSIM_SOURCE_DIR) + "/" + relative; }
 
 }  // namespace phevsim::testing

@@ -13,11 +13,13 @@
 #include "orchestrator/cli/cycle_command.h"
 #include "plant/common/error.h"
 #include "plant/cycles/drive_cycle.h"
+#include "support/temp_dir.h"
 
 namespace phevsim {
 namespace {
 
 using ::testing::HasSubstr;
+using testing::left_partial_file;
 
 // --- the command --------------------------------------------------------------------
 
@@ -44,7 +46,7 @@ TEST(CycleSynthCommand, WritesTheCycleAndPrintsTargetsBesideAchieved) {
   EXPECT_THAT(text, HasSubstr("achieved"));
   EXPECT_THAT(text, HasSubstr("max speed km/h"));
   EXPECT_THAT(text, HasSubstr("exact"));
-  EXPECT_FALSE(std::filesystem::exists(out + ".partial"));
+  EXPECT_FALSE(left_partial_file(out));
   const DriveCycle written = load_cycle_csv(out);
   const DriveCycle shipped = library_cycle("tehran_5");  // same targets and seed
   EXPECT_EQ(written.speed_mps, shipped.speed_mps);

@@ -20,6 +20,7 @@ namespace phevsim {
 namespace {
 
 using ::testing::HasSubstr;
+using testing::left_partial_file;
 using testing::read_text;
 using testing::source_path;
 using testing::TempDir;
@@ -163,7 +164,7 @@ TEST(CycleImportCommand, BadInputsAreRejectedAndNothingIsWritten) {
     EXPECT_THAT(f.message, HasSubstr(c.names));
     EXPECT_EQ(f.printed, "") << f.message;
     EXPECT_FALSE(std::filesystem::exists(out_csv)) << f.message;
-    EXPECT_FALSE(std::filesystem::exists(out_csv + ".partial")) << f.message;
+    EXPECT_FALSE(left_partial_file(out_csv)) << f.message;
   }
 }
 

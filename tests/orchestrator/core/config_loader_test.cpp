@@ -18,6 +18,7 @@ namespace phevsim {
 namespace {
 
 using ::testing::HasSubstr;
+using testing::left_partial_file;
 using testing::read_text;
 using testing::source_path;
 using testing::TempDir;
@@ -237,7 +238,7 @@ TEST_F(BadInput, CommandLineSucceedsAndWritesTraceAndSummary) {
   EXPECT_EQ(WEXITSTATUS(status), 0);
   EXPECT_TRUE(std::filesystem::exists(out + "/trace.csv"));
   EXPECT_TRUE(std::filesystem::exists(out + "/summary.json"));
-  EXPECT_FALSE(std::filesystem::exists(out + "/trace.csv.partial"));
+  EXPECT_FALSE(left_partial_file(out + "/trace.csv"));
   // One row per 0.1 s step of the 1369 s UDDS plus the header.
   const std::string trace = read_text(out + "/trace.csv");
   EXPECT_EQ(std::count(trace.begin(), trace.end(), '\n'), 13690 + 1);

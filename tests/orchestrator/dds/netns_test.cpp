@@ -25,6 +25,7 @@
 
 #include "phevsim_ddsPubSubTypes.h"
 #include "plant/common/error.h"
+#include "services/content_store.h"
 #include "services/dds_setup.h"
 #include "services/node.h"
 #include "services/process.h"
@@ -354,6 +355,71 @@ TEST_F(AcrossNamespaces, AFarmRunsOnWorkersInTwoOtherNamespaces) {
   }
   EXPECT_EQ(checked, 4u);
   for (Process* w : workers) EXPECT_FALSE(maps_fastdds_shm(w->pid())) << "a worker uses shared memory";
+}
+
+// A worker that sees nothing of the project (issue 13): its own copy of the program
+// outside the source tree, the source tree (and the build tree in it) hidden by a
+// private mount namespace, no data library, an empty content cache. The farm ships each
+// scenario by content and the worker fetches the files over DDS; every result equals
+// the scenario run alone in process.
+TEST_F(AcrossNamespaces, AWorkerThatSeesNoProjectFileGetsItsFilesFromTheFarm) {
+  TempDir dir;
+  const std::string bin = dir.file("bin/phevsim");
+  std::filesystem::create_directories(dir.file("bin"));
+  std::filesystem::copy_file(PHEVSIM_BINARY, bin);
+  std::filesystem::create_directories(dir.file("empty"));
+  // The first 400 s of UDDS as a cycle file of the farm's own.
+  const std::string udds = read_text(source_path("plant/data/cycles/udds.csv"));
+  size_t end = 0;
+  for (int line = 0; line < 402 && end != std::string::npos; ++line) end = udds.find('\n', end + 1);
+  dir.write("trip.csv", udds.substr(0, end + 1));
+  const std::string farm = dir.write(
+      "farm.pbtxt", "name: \"bare\"\nbase { name: \"b\" vehicle_file: \"" +
+                        source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
+                        "\" vehicle_override { chassis { mass_kg: 2100 } } cycle { file: \"trip.csv\" } "
+                        "initial_soc_pct: 40 controller { name: \"cdcs\" } }\n"
+                        "sweep { field: \"controller.name\" values: [\"cdcs\", \"fuzzy_ml\"] }\n"
+                        "sweep { field: \"cycle\" values: [\"file: 'trip.csv'\", \"library: 'udds'\"] }\n");
+  const std::string out = dir.file("out");
+  const std::string group = "netns-bare-" + std::to_string(::getpid());
+  const std::string worker_cache = dir.file("worker_cache");
+  start_discovery_server();
+  std::map<std::string, std::string> env_b = env_of("b");
+  env_b[services::kCacheDirEnv] = worker_cache;
+  Process& worker = start("b",
+                          {"/usr/bin/unshare", "-m", "/bin/sh", "-c",
+                           "unset PHEVSIM_DATA_DIR; mount --make-rprivate / && mount --bind \"$1\" \"$2\" && "
+                           "test ! -e \"$2/CMakeLists.txt\" && exec \"$3\" worker --group \"$4\" --lanes 2 --name worker-b",
+                           "sh", dir.file("empty"), PHEVSIM_SOURCE_DIR, bin, group},
+                          env_b);
+  std::map<std::string, std::string> env_a = env_of("a");
+  env_a[services::kCacheDirEnv] = dir.file("farm_cache");
+  Process& run = start("a",
+                       {PHEVSIM_BINARY, "farm", farm, "--workers", "0", "--wait-workers", "1", "--group", group,
+                        "--quiet", "--out", out},
+                       env_a);
+  ASSERT_TRUE(run.wait(kRunTimeout)) << "the farm did not finish: " << run.err() << "\nworker: " << worker.err();
+  ASSERT_EQ(run.exit_status(), 0) << run.err() << "\nworker: " << worker.err();
+  const std::string table = read_text(out + "/bare.csv");
+  size_t done_once = 0;
+  for (size_t at = table.find(",done,1,"); at != std::string::npos; at = table.find(",done,1,", at + 1)) ++done_once;
+  EXPECT_EQ(done_once, 4u) << table;
+  EXPECT_NE(table.find(",worker-b,"), std::string::npos) << table;
+  size_t fetched = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(worker_cache)) fetched += entry.is_directory() ? 1 : 0;
+  EXPECT_GE(fetched, 8u) << "vehicle, maps, cycles, rules and forecaster, fetched over DDS";
+  size_t checked = 0;
+  for (const auto& entry : std::filesystem::directory_iterator(out)) {
+    if (!entry.is_directory()) continue;
+    const std::string d = entry.path().string();
+    Process alone({PHEVSIM_BINARY, "run", d + "/scenario.pbtxt", "--in-process", "--quiet", "--out", d + ".alone"});
+    ASSERT_TRUE(alone.wait(kRunTimeout)) << alone.err();
+    for (const char* f : {"trace.csv", "summary.json"}) {
+      EXPECT_TRUE(read_text(d + "/" + f) == read_text(d + ".alone/" + f)) << d << ": " << f << " differs";
+    }
+    ++checked;
+  }
+  EXPECT_EQ(checked, 4u);
 }
 
 }  // namespace
