@@ -133,8 +133,8 @@ ContentRef ContentStore::put_file(const std::string& path) {
 void ContentStore::put_verified(const std::string& sha256, const std::string& bytes) {
   const std::string got = sha256_hex(bytes);
   if (got != sha256) {
-    throw Error(ErrorCode::kInput, "content " + sha256 + ": the " + std::to_string(bytes.size()) +
-                                       " bytes received hash to " + got);
+    throw Error(ErrorCode::kInput,
+                "content " + sha256 + ": the " + std::to_string(bytes.size()) + " bytes received hash to " + got);
   }
   put(bytes, kBytesFile);
 }
@@ -221,6 +221,13 @@ config::ScenarioSpec localize_scenario(const config::ScenarioSpec& shipped, cons
   }
   for_each_file_field(&out, local);
   return out;
+}
+
+config::ScenarioSpec received_scenario(const config::ScenarioSpec& shipped, const ContentStore& store,
+                                       const std::string& where) {
+  config::ScenarioSpec spec = localize_scenario(shipped, store);
+  validate_config(where, ".", &spec);
+  return spec;
 }
 
 }  // namespace phevsim::services

@@ -89,4 +89,10 @@ std::vector<std::string> missing_content(const config::ScenarioSpec& shipped, co
 // unchanged. Throws Error(kInput) naming a reference whose bytes are not in the store.
 config::ScenarioSpec localize_scenario(const config::ScenarioSpec& shipped, const ContentStore& store);
 
+// What a worker or logger runs: localize_scenario, then validated like any scenario file
+// (ranges, required fields, files; `where` names it in errors). Throws Error(kInput /
+// kConfig).
+config::ScenarioSpec received_scenario(const config::ScenarioSpec& shipped, const ContentStore& store,
+                                       const std::string& where);
+
 }  // namespace phevsim::services

@@ -297,7 +297,6 @@ config::ScenarioSpec scenario_of(const dds::LaneAssignment& a) {
   if (!spec.ParseFromArray(bytes.data(), static_cast<int>(bytes.size()))) {
     throw Error(ErrorCode::kInput, "the assignment of scenario " + id_of(a) + " holds no valid ScenarioSpec");
   }
-  validate_config("scenario " + id_of(a), ".", &spec);
   return spec;
 }
 

@@ -48,8 +48,9 @@ std::string check_step_done(const dds::StepDone& s);
 // An aftertreatment sample: finite, a temperature above 0 K, no negative mass.
 std::string check_aftertreatment(const dds::Aftertreatment& a);
 
-// The scenario of a farm assignment, validated on receipt like any scenario file
-// (every file field absolute). Throws Error(kInput / kConfig).
+// The scenario of a farm assignment as shipped (files by content reference): parsed,
+// not yet validated — received_scenario (services/content_store.h) validates it once
+// its files are here. Throws Error(kInput).
 config::ScenarioSpec scenario_of(const dds::LaneAssignment& a);
 
 // The scenario id of a sample as a std::string.

@@ -277,8 +277,8 @@ class LoggerService {
       try {
         // The farm's store is this host's: every file it names is here (docs/farms.md).
         farm_logs_[id] = std::make_unique<HostedLog>(
-            load_scenario_spec(localize_scenario(scenario_of(a), content_), "scenario " + id),
-                                                     a.write_files(), a.output_dir().to_string(), a.attempt());
+            load_scenario_spec(received_scenario(scenario_of(a), content_, "scenario " + id), "scenario " + id),
+            a.write_files(), a.output_dir().to_string(), a.attempt());
       } catch (const std::exception& e) {
         publish_summary(id, 0, nullptr, load_failure("logger", e));
         continue;

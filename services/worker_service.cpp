@@ -171,9 +171,7 @@ struct WorkerNode {
 class WorkerService {
  public:
   explicit WorkerService(const WorkerOptions& o)
-      : options_(o),
-        store_(ContentStore::default_dir()),
-        dds_(std::make_unique<WorkerNode>(o, &departures_, store_)) {
+      : options_(o), store_(ContentStore::default_dir()), dds_(std::make_unique<WorkerNode>(o, &departures_, store_)) {
     batch_out_.steps().reserve(dds::kStepsPerBatchMax);
     aftertreatment_out_.samples().reserve(dds::kStepsPerBatchMax);
   }
@@ -284,7 +282,7 @@ class WorkerService {
           waiting_.emplace_back(a, farm);
           continue;
         }
-        lanes_[id] = std::make_unique<Lane>(a, farm, localize_scenario(shipped, store_));
+        lanes_[id] = std::make_unique<Lane>(a, farm, received_scenario(shipped, store_, "scenario " + id));
         link(farm);
         spdlog::info("lane {} attempt {} ({} steps)", id, a.attempt(), lanes_[id]->scenario.sampled.steps);
       } catch (const std::exception& e) {

@@ -8,8 +8,8 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <functional>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <regex>
 #include <sstream>
@@ -204,8 +204,7 @@ void absolutize_files(pb::Message* m, const std::string& base_dir) {
 
 }  // namespace
 
-void for_each_file_field(pb::Message* m,
-                         const std::function<void(const pb::FieldDescriptor&, std::string*)>& visit) {
+void for_each_file_field(pb::Message* m, const std::function<void(const pb::FieldDescriptor&, std::string*)>& visit) {
   const auto* d = m->GetDescriptor();
   const auto* r = m->GetReflection();
   for (int i = 0; i < d->field_count(); ++i) {

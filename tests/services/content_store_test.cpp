@@ -3,8 +3,8 @@
 // exactly as the original.
 #include "services/content_store.h"
 
-#include <google/protobuf/text_format.h>
 #include <gmock/gmock.h>
+#include <google/protobuf/text_format.h>
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -18,9 +18,9 @@
 namespace phevsim {
 namespace {
 
-using ::testing::HasSubstr;
 using services::ContentRef;
 using services::ContentStore;
+using ::testing::HasSubstr;
 using testing::read_text;
 using testing::source_path;
 using testing::TempDir;
@@ -38,9 +38,9 @@ TEST(ContentStore, ReferencesAreCheckedWhenParsed) {
   ASSERT_TRUE(services::parse_content_ref("content:" + hash + "/udds.csv", &ref));
   EXPECT_EQ(ref.sha256, hash);
   EXPECT_EQ(ref.name, "udds.csv");
-  for (const std::string bad : {"content:" + hash, "content:" + hash + "/", "content:" + hash + "/a/b.csv",
-                                "content:" + hash + "/..", "content:" + std::string(64, 'A') + "/x.csv",
-                                "content:abc/x.csv"}) {
+  for (const std::string& bad :
+       {"content:" + hash, "content:" + hash + "/", "content:" + hash + "/a/b.csv", "content:" + hash + "/..",
+        "content:" + std::string(64, 'A') + "/x.csv", std::string("content:abc/x.csv")}) {
     try {
       services::parse_content_ref(bad, &ref);
       ADD_FAILURE() << bad << " accepted";
@@ -119,7 +119,7 @@ TEST_F(Shipped, AWorkerThatGotOnlyTheBytesRunsItByteIdentically) {
   EXPECT_EQ(services::missing_content(shipped, worker).size(), 4u) << "vehicle, cycle, rules, forecaster";
   transfer(shipped, farm, worker);
   EXPECT_TRUE(services::missing_content(shipped, worker).empty());
-  const config::ScenarioSpec local = services::localize_scenario(shipped, worker);
+  const config::ScenarioSpec local = services::received_scenario(shipped, worker, "shipped");
   EXPECT_THAT(local.vehicle_file(), HasSubstr(dir_.file("worker")));
   EXPECT_THAT(local.cycle().file(), HasSubstr(dir_.file("worker")));
   run_in_process(original, dir_.file("alone"));

@@ -373,25 +373,26 @@ TEST_F(AcrossNamespaces, AWorkerThatSeesNoProjectFileGetsItsFilesFromTheFarm) {
   size_t end = 0;
   for (int line = 0; line < 402 && end != std::string::npos; ++line) end = udds.find('\n', end + 1);
   dir.write("trip.csv", udds.substr(0, end + 1));
-  const std::string farm = dir.write(
-      "farm.pbtxt", "name: \"bare\"\nbase { name: \"b\" vehicle_file: \"" +
-                        source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
-                        "\" vehicle_override { chassis { mass_kg: 2100 } } cycle { file: \"trip.csv\" } "
-                        "initial_soc_pct: 40 controller { name: \"cdcs\" } }\n"
-                        "sweep { field: \"controller.name\" values: [\"cdcs\", \"fuzzy_ml\"] }\n"
-                        "sweep { field: \"cycle\" values: [\"file: 'trip.csv'\", \"library: 'udds'\"] }\n");
+  const std::string farm =
+      dir.write("farm.pbtxt", "name: \"bare\"\nbase { name: \"b\" vehicle_file: \"" +
+                                  source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
+                                  "\" vehicle_override { chassis { mass_kg: 2100 } } cycle { file: \"trip.csv\" } "
+                                  "initial_soc_pct: 40 controller { name: \"cdcs\" } }\n"
+                                  "sweep { field: \"controller.name\" values: [\"cdcs\", \"fuzzy_ml\"] }\n"
+                                  "sweep { field: \"cycle\" values: [\"file: 'trip.csv'\", \"library: 'udds'\"] }\n");
   const std::string out = dir.file("out");
   const std::string group = "netns-bare-" + std::to_string(::getpid());
   const std::string worker_cache = dir.file("worker_cache");
   start_discovery_server();
   std::map<std::string, std::string> env_b = env_of("b");
   env_b[services::kCacheDirEnv] = worker_cache;
-  Process& worker = start("b",
-                          {"/usr/bin/unshare", "-m", "/bin/sh", "-c",
-                           "unset PHEVSIM_DATA_DIR; mount --make-rprivate / && mount --bind \"$1\" \"$2\" && "
-                           "test ! -e \"$2/CMakeLists.txt\" && exec \"$3\" worker --group \"$4\" --lanes 2 --name worker-b",
-                           "sh", dir.file("empty"), PHEVSIM_SOURCE_DIR, bin, group},
-                          env_b);
+  Process& worker =
+      start("b",
+            {"/usr/bin/unshare", "-m", "/bin/sh", "-c",
+             "unset PHEVSIM_DATA_DIR; mount --make-rprivate / && mount --bind \"$1\" \"$2\" && "
+             "test ! -e \"$2/CMakeLists.txt\" && exec \"$3\" worker --group \"$4\" --lanes 2 --name worker-b",
+             "sh", dir.file("empty"), PHEVSIM_SOURCE_DIR, bin, group},
+            env_b);
   std::map<std::string, std::string> env_a = env_of("a");
   env_a[services::kCacheDirEnv] = dir.file("farm_cache");
   Process& run = start("a",
