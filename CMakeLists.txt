@@ -29,6 +29,7 @@ find_package(Torch REQUIRED)
 if(PHEVSIM_WITH_DDS)
   find_package(fastcdr REQUIRED)
   find_package(fastrtps REQUIRED)
+  find_package(OpenSSL 3 REQUIRED)  # DDS Security: the checks of services/dds_security.cpp
 endif()
 
 # Run-time data (cycles, maps, vehicles, scenarios): PHEVSIM_DATA_DIR, else found from

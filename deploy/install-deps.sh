@@ -10,6 +10,7 @@ RUNTIME_PACKAGES=(
   libeigen3-dev libprotobuf-dev libspdlog-dev
   libfuzzylite-dev libtorch-dev libcli11-dev libtinyxml2-dev
   libfastrtps-dev libfastcdr-dev
+  openssl
   python3 python3-numpy python3-matplotlib
 )
 # What building and testing it needs besides.
@@ -18,7 +19,8 @@ BUILD_PACKAGES=(
   protobuf-compiler
   libgtest-dev libgmock-dev libbenchmark-dev
   libnlopt-cxx-dev clang-format
-  fastddsgen fastdds-tools
+  fastddsgen fastdds-tools libssl-dev
+  tcpdump cyclonedds-dev cyclonedds-tools
   iproute2 procps util-linux
   python3-dev pybind11-dev python3-pybind11 python3-pytest
 )

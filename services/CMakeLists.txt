@@ -7,4 +7,4 @@ add_library(phevsim_services STATIC ${SERVICES_SOURCES})
 add_library(phevsim::services ALIAS phevsim_services)
 target_include_directories(phevsim_services PUBLIC ${PROJECT_SOURCE_DIR})
 target_link_libraries(phevsim_services PUBLIC phevsim_sim phevsim_dds_types fastrtps fastcdr spdlog::spdlog
-                                              Threads::Threads)
+                                              Threads::Threads OpenSSL::Crypto)

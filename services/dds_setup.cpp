@@ -13,6 +13,7 @@
 #include <memory>
 
 #include "plant/common/error.h"
+#include "services/dds_security.h"
 
 namespace phevsim::services {
 namespace edds = eprosima::fastdds::dds;
@@ -311,6 +312,22 @@ edds::DomainParticipant* create_participant(int domain_id, const std::string& na
       throw Error(ErrorCode::kConfig, std::string(xml) + ": no participant profile '" + profile_name + "'");
     }
     qos.name(name);
+  }
+  const std::string security_dir = security_dir_from_env();
+  if (!security_dir.empty()) {
+    // Checked before Fast DDS sees them: its own refusal names no file.
+    const char* identity = std::getenv(kIdentityEnv);
+    const SecurityFiles files = security_files(
+        security_dir, identity != nullptr && *identity != '\0' ? std::string(identity) : identity_of_participant(name));
+    check_security_files(files);
+    apply_security(files, qos);
+    edds::DomainParticipant* p = factory->create_participant(domain_id, qos, listener, edds::StatusMask::none());
+    // Never a plain participant instead: the security set-up is refused as a whole.
+    if (p == nullptr) {
+      throw Error(ErrorCode::kConfig, files.dir + ": Fast DDS refuses the secured participant " + name + " (identity " +
+                                          files.identity + "; its log above says why)");
+    }
+    return p;
   }
   edds::DomainParticipant* p = factory->create_participant(domain_id, qos, listener, edds::StatusMask::none());
   if (p == nullptr) {

@@ -27,6 +27,7 @@
 #include "plant/vehicle.h"
 #include "results.pb.h"
 #include "services/convert.h"
+#include "services/dds_security.h"
 #include "services/service_common.h"
 
 namespace phevsim::services {
@@ -70,7 +71,8 @@ std::string monitor_usage() {
          "  --once           print one snapshot as plain lines as soon as a scenario or\n"
          "                   farm was seen, then exit (status 7 if none within\n"
          "                   --duration, default 30 s)\n"
-         "  --duration S     stop after S seconds (wall clock)\n"
+         "  --duration S     stop after S seconds (wall clock)\n" +
+         std::string(kSecurityOptionHelp) +
          "  -h, --help       this text\n"
          "\n"
          "On a terminal the tables are redrawn in place; otherwise (or with --once /\n"
@@ -90,6 +92,7 @@ bool parse_monitor_args(const std::vector<std::string>& args, MonitorOptions* ou
   app.add_option("--scenario", out->scenario);
   app.add_flag("--once", out->once);
   app.add_option("--duration", out->duration_s)->check(positive_number_of("seconds"));
+  add_security_option(app);
   if (!parse_command_line(app, args, "monitor", monitor_usage())) return false;
   out->domain_id = resolve_domain_id(domain);
   return true;

@@ -9,6 +9,7 @@
 
 #include "orchestrator/core/command_line.h"
 #include "plant/common/error.h"
+#include "services/dds_security.h"
 
 namespace phevsim::services {
 namespace {
@@ -30,7 +31,8 @@ std::string service_usage() {
              "options:\n"
              "  --domain N      DDS domain id (default: $PHEVSIM_DDS_DOMAIN, else 0)\n"
              "  --group NAME    DDS partition shared with the orchestrator (default: none)\n"
-             "  --verbose       log every scenario started and stopped\n"
+             "  --verbose       log every scenario started and stopped\n" +
+             std::string(kSecurityOptionHelp) +
              "Serves any number of scenarios (keyed by scenario id) until SIGINT or SIGTERM.\n"
              "Traffic stays on this host (shared memory and UDP on 127.0.0.1) unless\n"
              "$PHEVSIM_DDS_XML names a Fast DDS profiles file (see deploy/).\n"
@@ -42,6 +44,7 @@ void add_service_options(CLI::App& app, ServiceOptions* out, std::string* domain
   app.add_option("--domain", *domain);
   app.add_option("--group", out->group);
   app.add_flag("--verbose", out->verbose);
+  add_security_option(app);
 }
 
 void apply_service_options(const std::string& domain, const char* role, ServiceOptions* out) {

@@ -46,6 +46,7 @@ struct WorkerOptions {
 
 std::string worker_usage() {
   return "usage: phevsim worker [--lanes N] [--name NAME] [--domain N] [--group NAME] [--verbose]\n"
+         "                      [--security DIR]\n"
          "\n"
          "Hosts the plant and the energy manager of up to N farm scenarios at once\n"
          "(default 32, at most 256) and runs them as `phevsim farm` ticks them. Announces\n"

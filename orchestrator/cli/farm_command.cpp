@@ -7,6 +7,7 @@
 #include "orchestrator/core/command_line.h"
 #include "orchestrator/dds/farm.h"
 #include "plant/common/error.h"
+#include "services/dds_security.h"
 
 namespace phevsim {
 namespace {
@@ -36,7 +37,8 @@ std::string farm_usage() {
          "  --domain N      DDS domain id (default: $PHEVSIM_DDS_DOMAIN, else 0)\n"
          "  --group NAME    DDS partition (default: one of this farm alone; with --workers 0\n"
          "                  the default partition, where `phevsim worker` serves)\n"
-         "  --quiet         no progress bar, no final lines\n"
+         "  --quiet         no progress bar, no final lines\n" +
+         std::string(services::kSecurityOptionHelp) +
          "  -h, --help      this text\n"
          "\n"
          "\n"
@@ -66,6 +68,7 @@ bool parse_farm_args(const std::vector<std::string>& args, FarmRequest* request)
   app.add_option("--workers", request->workers)->check(whole_number_in(0, kMaxLocalWorkers));
   app.add_option("--wait-workers", request->wait_workers)->check(whole_number_in(1, kMaxWaitWorkers));
   app.add_option("--lanes", request->lanes)->check(whole_number_in(1, kMaxLanes));
+  services::add_security_option(app);
   if (!parse_command_line(app, args, "farm", farm_usage())) return false;
   request->write_files = !no_files;
   return true;

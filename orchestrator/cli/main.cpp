@@ -15,6 +15,7 @@
 #include "orchestrator/cli/procedure_command.h"
 #include "orchestrator/cli/results_command.h"
 #include "orchestrator/cli/run_command.h"
+#include "orchestrator/cli/security_command.h"
 #include "orchestrator/cli/vehicle_command.h"
 #include "orchestrator/studies/rank.h"
 #include "orchestrator/studies/reproduce.h"
@@ -37,6 +38,7 @@ std::string usage() {
          "  farm FARM.pbtxt         run a sweep of scenarios on workers; one table of results\n"
          "  worker                  DDS service: hosts many farm scenarios at once\n"
          "  monitor                 live view of every run and farm on the DDS domain (read-only)\n"
+         "  security init DIR       DDS Security: a CA, identities, governance and permissions\n"
          "  controllers             the energy managers a scenario can name, one line each\n"
          "  cycle list              the drive cycles shipped with phevsim\n"
          "  cycle stats CYCLE...    distance, times, speeds and stops of cycles (paper Table 2)\n"
@@ -81,6 +83,7 @@ int dispatch(const std::string& command, const std::vector<std::string>& rest) {
   if (command == "monitor") return phevsim::services::monitor_main(rest);
   if (command == "worker") return phevsim::services::worker_main(rest);
   if (command == "farm") return phevsim::farm_command(rest);
+  if (command == "security") return phevsim::security_command(rest);
   if (command == "rank") return phevsim::rank_command(rest);
   if (command == "reproduce") return phevsim::reproduce_command(rest);
   if (command == "predictor") return phevsim::run_predictor_command(rest);

@@ -17,6 +17,7 @@
 #include "orchestrator/dds/dds_run.h"
 #include "plant/common/data_root.h"
 #include "plant/common/error.h"
+#include "services/dds_security.h"
 
 namespace phevsim {
 std::string run_usage() {
@@ -41,7 +42,8 @@ std::string run_usage() {
          "  --domain N      DDS domain id (default: $PHEVSIM_DDS_DOMAIN, else 0)\n"
          "  --group NAME    DDS partition of the services (default: a private one when the\n"
          "                  services are started by the run, none with --attach)\n"
-         "  --no-files      print the summary only; write nothing\n"
+         "  --no-files      print the summary only; write nothing\n" +
+         std::string(services::kSecurityOptionHelp) +
          "  --quiet         no progress bar, no table (files are still written)\n"
          "  -h, --help      this text\n"
          "\n" +
@@ -61,6 +63,7 @@ bool parse_run_args(const std::vector<std::string>& args, RunRequest* request) {
   app.add_option("--group", request->group);
   app.add_flag("--no-files", no_files);
   app.add_flag("--quiet", request->quiet);
+  services::add_security_option(app);
   if (!parse_command_line(app, args, "run", run_usage())) return false;
   request->write_files = !no_files;
   return true;
