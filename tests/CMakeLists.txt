@@ -33,7 +33,7 @@ foreach(area ${TEST_AREAS})
       add_dependencies(${target} phevsim)
     endif()
     set(extra_properties)
-    if(target MATCHES "^(orchestrator_dds_(load|dds_run|farm|farm_pool|netns|monitor)|services_foreign_subscriber|orchestrator_studies_reproduce|orchestrator_cli_exit_codes)_test$")
+    if(target MATCHES "^(orchestrator_dds_(load|dds_run|farm|farm_pool|netns|monitor|security)|services_foreign_subscriber|orchestrator_studies_reproduce|orchestrator_cli_exit_codes)_test$")
       # Multi-process DDS runs (up to a dozen processes on a 2-core machine): one at a
       # time, so that the stop-time bound of the fault tests (2 s) measures the system,
       # not the contention of other tests.
@@ -106,6 +106,23 @@ if(TARGET services_foreign_subscriber_test)
   target_compile_definitions(services_foreign_subscriber_test
                              PRIVATE PHEVSIM_FOREIGN_SUBSCRIBER="$<TARGET_FILE:phevsim_foreign_subscriber>")
   add_dependencies(services_foreign_subscriber_test phevsim_foreign_subscriber)
+endif()
+
+# DDS Security (orchestrator_dds_security_test): the foreign subscriber watches, and so
+# does a watcher of another DDS implementation, Cyclone DDS (cyclonedds-dev), when found.
+if(TARGET orchestrator_dds_security_test)
+  target_compile_definitions(orchestrator_dds_security_test
+                             PRIVATE PHEVSIM_FOREIGN_SUBSCRIBER="$<TARGET_FILE:phevsim_foreign_subscriber>")
+  add_dependencies(orchestrator_dds_security_test phevsim_foreign_subscriber)
+  find_package(CycloneDDS CONFIG QUIET)
+  if(CycloneDDS_FOUND)
+    enable_language(C)
+    add_executable(phevsim_cyclone_watcher foreign/cyclone_watcher.c)
+    target_link_libraries(phevsim_cyclone_watcher PRIVATE CycloneDDS::ddsc)
+    target_compile_definitions(orchestrator_dds_security_test
+                               PRIVATE PHEVSIM_CYCLONE_WATCHER="$<TARGET_FILE:phevsim_cyclone_watcher>")
+    add_dependencies(orchestrator_dds_security_test phevsim_cyclone_watcher)
+  endif()
 endif()
 
 # Benchmarks (run with `deploy/dev.sh bench`; speed is never asserted by a test).

@@ -13,11 +13,22 @@
 //   ControlCommand(k): mode equals the trace's mode at step k+1 (the mode the plant
 //     delivered with that command) for at least --min-mode-agreement of the steps.
 // Prints `foreign: ...` lines on stderr; exit status 0 when everything holds.
+//
+// With --watch SECONDS it only counts, for the DDS Security tests (docs/security.md):
+// the phevsim participants it discovered, the writers its readers matched (the run's
+// and the farm's topics), the readers its own writers of tick, control_command and
+// farm_tick matched (it writes a sample of each every 100 ms), and the samples it
+// received; prints `foreign: watch participants=N matched_writers=N matched_readers=N
+// samples=N` and exits 0. Against plain services all are > 0; against secured ones
+// (it has no certificate) the endpoint and sample counts must stay 0.
+// --interface IP: UDPv4 on that address only (SIMPLE discovery by multicast on it, no
+// shared memory), for a test's network namespace; default: the loopback set-up.
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
 
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <condition_variable>
@@ -26,6 +37,10 @@
 #include <cstdlib>
 #include <fastdds/dds/domain/DomainParticipant.hpp>
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
+#include <fastdds/dds/publisher/DataWriter.hpp>
+#include <fastdds/dds/publisher/DataWriterListener.hpp>
+#include <fastdds/dds/publisher/Publisher.hpp>
 #include <fastdds/dds/subscriber/DataReader.hpp>
 #include <fastdds/dds/subscriber/DataReaderListener.hpp>
 #include <fastdds/dds/subscriber/SampleInfo.hpp>
@@ -39,6 +54,7 @@
 #include <mutex>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "phevsim_ddsPubSubTypes.h"
@@ -51,6 +67,13 @@ namespace rtps = eprosima::fastrtps::rtps;
 constexpr const char* kMeasurementTopic = "phevsim/vehicle_measurement";
 constexpr const char* kCommandTopic = "phevsim/control_command";
 constexpr const char* kSummaryTopic = "phevsim/scenario_summary";
+constexpr const char* kTickTopic = "phevsim/tick";
+constexpr const char* kFarmTickTopic = "phevsim/farm_tick";
+constexpr const char* kLaneAssignmentTopic = "phevsim/lane_assignment";
+constexpr const char* kStepBatchTopic = "phevsim/step_batch";
+constexpr const char* kWorkerReportTopic = "phevsim/worker_report";
+constexpr const char* kParticipantPrefix = "phevsim-";
+constexpr std::chrono::milliseconds kWatchWritePeriod{100};
 constexpr const char* kModeNames[] = {"ev", "series", "parallel", "engine"};  // trace.csv's names of 0..3
 constexpr uint32_t kInitialPeersRange = 32;
 constexpr int32_t kMaxInstances = 16;
@@ -68,6 +91,8 @@ struct Options {
   std::string trace;
   double timeout_s = 120;
   double min_mode_agreement = 0.99;
+  std::string interface_ip;  // "" = loopback
+  double watch_s = 0;        // > 0: --watch
 };
 
 template <typename T>
@@ -84,7 +109,11 @@ class Collect final : public edds::DataReaderListener {
       cv_.notify_all();
     }
   }
+  void on_subscription_matched(edds::DataReader*, const edds::SubscriptionMatchedStatus& status) override {
+    matched = std::max(matched.load(), static_cast<int>(status.total_count));
+  }
   std::vector<T> samples;  // under the mutex
+  std::atomic<int> matched{0};
 
  private:
   std::mutex& mutex_;
@@ -109,6 +138,39 @@ edds::DomainParticipant* loopback_participant(int domain) {
   qos.wire_protocol().builtin.initialPeersList.push_back(peer);
   return edds::DomainParticipantFactory::get_instance()->create_participant(domain, qos);
 }
+
+// UDPv4 on `ip` only: SIMPLE discovery by multicast there, no shared memory.
+edds::DomainParticipant* interface_participant(int domain, const std::string& ip,
+                                               edds::DomainParticipantListener* listener) {
+  edds::DomainParticipantQos qos = edds::PARTICIPANT_QOS_DEFAULT;
+  qos.name("foreign-subscriber");
+  qos.transport().use_builtin_transports = false;
+  auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
+  udp->interfaceWhiteList.emplace_back(ip);
+  qos.transport().user_transports.push_back(udp);
+  return edds::DomainParticipantFactory::get_instance()->create_participant(domain, qos, listener);
+}
+
+// Counts the phevsim participants discovered.
+class Participants final : public edds::DomainParticipantListener {
+ public:
+  void on_participant_discovery(edds::DomainParticipant*, rtps::ParticipantDiscoveryInfo&& info) override {
+    if (info.status == rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT &&
+        info.info.m_participantName.to_string().rfind(kParticipantPrefix, 0) == 0) {
+      ++count;
+    }
+  }
+  std::atomic<int> count{0};
+};
+
+// Counts the readers a writer matched.
+class Matched final : public edds::DataWriterListener {
+ public:
+  void on_publication_matched(edds::DataWriter*, const edds::PublicationMatchedStatus& status) override {
+    count = std::max(count.load(), static_cast<int>(status.total_count));
+  }
+  std::atomic<int> count{0};
+};
 
 edds::DataReaderQos reader_qos(bool transient_local) {
   edds::DataReaderQos qos = edds::DATAREADER_QOS_DEFAULT;
@@ -161,6 +223,90 @@ bool same_printed(double value, double printed, double relative_tolerance) {
 }
 
 const char* mode_name(unsigned mode) { return mode < 4 ? kModeNames[mode] : "?"; }
+
+template <typename PubSub, typename T>
+struct WatchedReader {
+  edds::TypeSupport type{new PubSub()};
+  Collect<T> collect;
+  WatchedReader(std::mutex& m, std::condition_variable& cv) : collect(m, cv) {}
+};
+
+int watch(const Options& o) {
+  Participants participants;
+  edds::DomainParticipant* participant = o.interface_ip.empty()
+                                             ? loopback_participant(o.domain)
+                                             : interface_participant(o.domain, o.interface_ip, &participants);
+  if (participant == nullptr) throw std::runtime_error("cannot create a participant");
+  if (o.interface_ip.empty()) participant->set_listener(&participants);
+  edds::SubscriberQos sub_qos = edds::SUBSCRIBER_QOS_DEFAULT;
+  edds::PublisherQos pub_qos = edds::PUBLISHER_QOS_DEFAULT;
+  if (!o.partition.empty()) {
+    sub_qos.partition().push_back(o.partition.c_str());
+    pub_qos.partition().push_back(o.partition.c_str());
+  }
+  edds::Subscriber* subscriber = participant->create_subscriber(sub_qos);
+  edds::Publisher* publisher = participant->create_publisher(pub_qos);
+  std::mutex mutex;
+  std::condition_variable cv;
+  auto topic = [&](const char* name, edds::TypeSupport& type) {
+    type.register_type(participant);
+    return participant->create_topic(name, type.get_type_name(), edds::TOPIC_QOS_DEFAULT);
+  };
+  WatchedReader<phevsim::dds::VehicleMeasurementPubSubType, phevsim::dds::VehicleMeasurement> measurements(mutex, cv);
+  WatchedReader<phevsim::dds::ScenarioSummaryPubSubType, phevsim::dds::ScenarioSummary> summaries(mutex, cv);
+  WatchedReader<phevsim::dds::LaneAssignmentPubSubType, phevsim::dds::LaneAssignment> assignments(mutex, cv);
+  WatchedReader<phevsim::dds::StepBatchPubSubType, phevsim::dds::StepBatch> batches(mutex, cv);
+  WatchedReader<phevsim::dds::WorkerReportPubSubType, phevsim::dds::WorkerReport> reports(mutex, cv);
+  bool readers_ok = subscriber->create_datareader(topic(kMeasurementTopic, measurements.type), reader_qos(false),
+                                                  &measurements.collect) != nullptr;
+  readers_ok &= subscriber->create_datareader(topic(kSummaryTopic, summaries.type), reader_qos(true),
+                                              &summaries.collect) != nullptr;
+  readers_ok &= subscriber->create_datareader(topic(kLaneAssignmentTopic, assignments.type), reader_qos(false),
+                                              &assignments.collect) != nullptr;
+  readers_ok &= subscriber->create_datareader(topic(kStepBatchTopic, batches.type), reader_qos(false),
+                                              &batches.collect) != nullptr;
+  readers_ok &= subscriber->create_datareader(topic(kWorkerReportTopic, reports.type), reader_qos(false),
+                                              &reports.collect) != nullptr;
+  edds::TypeSupport tick_type(new phevsim::dds::TickPubSubType());
+  edds::TypeSupport command_type(new phevsim::dds::ControlCommandPubSubType());
+  edds::TypeSupport farm_tick_type(new phevsim::dds::FarmTickPubSubType());
+  Matched tick_matched, command_matched, farm_tick_matched;
+  edds::DataWriterQos writer_qos = edds::DATAWRITER_QOS_DEFAULT;
+  writer_qos.data_sharing().off();
+  auto* tick_writer = publisher->create_datawriter(topic(kTickTopic, tick_type), writer_qos, &tick_matched);
+  auto* command_writer = publisher->create_datawriter(topic(kCommandTopic, command_type), writer_qos, &command_matched);
+  auto* farm_tick_writer =
+      publisher->create_datawriter(topic(kFarmTickTopic, farm_tick_type), writer_qos, &farm_tick_matched);
+  if (!readers_ok || tick_writer == nullptr || command_writer == nullptr || farm_tick_writer == nullptr)
+    throw std::runtime_error("cannot create the readers and writers");
+  std::cerr << "foreign: ready" << std::endl;
+  phevsim::dds::Tick tick;
+  phevsim::dds::ControlCommand command;
+  phevsim::dds::FarmTick farm_tick;
+  const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(o.watch_s);
+  for (uint64_t k = 0; std::chrono::steady_clock::now() < end; ++k) {
+    // Plausible samples of the first scenarios of a run or farm: they must reach nobody.
+    tick.scenario_id("s1");
+    tick.k(k);
+    command.scenario_id("s1");
+    command.k(k);
+    tick_writer->write(&tick);
+    command_writer->write(&command);
+    farm_tick_writer->write(&farm_tick);
+    std::this_thread::sleep_for(kWatchWritePeriod);
+  }
+  int matched_writers = measurements.collect.matched + summaries.collect.matched + assignments.collect.matched +
+                        batches.collect.matched + reports.collect.matched;
+  const int matched_readers = tick_matched.count + command_matched.count + farm_tick_matched.count;
+  participant->delete_contained_entities();
+  edds::DomainParticipantFactory::get_instance()->delete_participant(participant);
+  const size_t samples = measurements.collect.samples.size() + summaries.collect.samples.size() +
+                         assignments.collect.samples.size() + batches.collect.samples.size() +
+                         reports.collect.samples.size();
+  std::fprintf(stderr, "foreign: watch participants=%d matched_writers=%d matched_readers=%d samples=%zu\n",
+               participants.count.load(), matched_writers, matched_readers, samples);
+  return 0;
+}
 
 int run(const Options& o) {
   edds::DomainParticipant* participant = loopback_participant(o.domain);
@@ -281,7 +427,8 @@ int main(int argc, char** argv) {
     const std::string a = argv[i];
     if (i + 1 >= argc) {
       std::cerr << "usage: " << argv[0]
-                << " --domain N --partition P --trace trace.csv [--timeout S] [--min-mode-agreement F]\n";
+                << " --domain N --partition P (--trace trace.csv [--timeout S] [--min-mode-agreement F] | --watch S)"
+                   " [--interface IP]\n";
       return 2;
     }
     const std::string v = argv[++i];
@@ -295,13 +442,17 @@ int main(int argc, char** argv) {
       o.timeout_s = std::atof(v.c_str());
     else if (a == "--min-mode-agreement")
       o.min_mode_agreement = std::atof(v.c_str());
+    else if (a == "--interface")
+      o.interface_ip = v;
+    else if (a == "--watch")
+      o.watch_s = std::atof(v.c_str());
     else {
       std::cerr << "foreign: unknown option " << a << "\n";
       return 2;
     }
   }
   try {
-    const int status = run(o);
+    const int status = o.watch_s > 0 ? watch(o) : run(o);
     std::fflush(nullptr);
     std::_Exit(status);  // Fast DDS' static teardown waits for its threads; nothing is left to free
   } catch (const std::exception& e) {
