@@ -14,7 +14,8 @@
 //     delivered with that command) for at least --min-mode-agreement of the steps.
 // Prints `foreign: ...` lines on stderr; exit status 0 when everything holds.
 //
-// With --watch SECONDS it only counts, for the DDS Security tests (docs/security.md):
+// With --watch SECONDS (or until SIGTERM / SIGINT) it only counts, for the DDS Security
+// tests (docs/security.md):
 // the phevsim participants it discovered, the writers its readers matched (the run's
 // and the farm's topics), the readers its own writers of tick, control_command and
 // farm_tick matched (it writes a sample of each every 100 ms), and the samples it
@@ -26,6 +27,8 @@
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
+
+#include <signal.h>
 
 #include <algorithm>
 #include <atomic>
@@ -148,7 +151,10 @@ edds::DomainParticipant* interface_participant(int domain, const std::string& ip
   auto udp = std::make_shared<eprosima::fastdds::rtps::UDPv4TransportDescriptor>();
   udp->interfaceWhiteList.emplace_back(ip);
   qos.transport().user_transports.push_back(udp);
-  return edds::DomainParticipantFactory::get_instance()->create_participant(domain, qos, listener);
+  // Mask none: a participant listener with the data statuses on would take the readers'
+  // on_data_available (discovery callbacks come whatever the mask).
+  return edds::DomainParticipantFactory::get_instance()->create_participant(domain, qos, listener,
+                                                                           edds::StatusMask::none());
 }
 
 // Counts the phevsim participants discovered.
@@ -224,6 +230,9 @@ bool same_printed(double value, double printed, double relative_tolerance) {
 
 const char* mode_name(unsigned mode) { return mode < 4 ? kModeNames[mode] : "?"; }
 
+volatile sig_atomic_t g_stop = 0;
+void on_stop(int) { g_stop = 1; }
+
 template <typename PubSub, typename T>
 struct WatchedReader {
   edds::TypeSupport type{new PubSub()};
@@ -237,7 +246,7 @@ int watch(const Options& o) {
                                              ? loopback_participant(o.domain)
                                              : interface_participant(o.domain, o.interface_ip, &participants);
   if (participant == nullptr) throw std::runtime_error("cannot create a participant");
-  if (o.interface_ip.empty()) participant->set_listener(&participants);
+  if (o.interface_ip.empty()) participant->set_listener(&participants, edds::StatusMask::none());
   edds::SubscriberQos sub_qos = edds::SUBSCRIBER_QOS_DEFAULT;
   edds::PublisherQos pub_qos = edds::PUBLISHER_QOS_DEFAULT;
   if (!o.partition.empty()) {
@@ -284,7 +293,9 @@ int watch(const Options& o) {
   phevsim::dds::ControlCommand command;
   phevsim::dds::FarmTick farm_tick;
   const auto end = std::chrono::steady_clock::now() + std::chrono::duration<double>(o.watch_s);
-  for (uint64_t k = 0; std::chrono::steady_clock::now() < end; ++k) {
+  ::signal(SIGTERM, on_stop);
+  ::signal(SIGINT, on_stop);
+  for (uint64_t k = 0; g_stop == 0 && std::chrono::steady_clock::now() < end; ++k) {
     // Plausible samples of the first scenarios of a run or farm: they must reach nobody.
     tick.scenario_id("s1");
     tick.k(k);

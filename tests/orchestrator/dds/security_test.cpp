@@ -54,9 +54,8 @@ constexpr milliseconds kRunTimeout{180000};
 constexpr milliseconds kStartFailure{20000};  // a service that must refuse to start
 constexpr milliseconds kReadyTimeout{20000};
 constexpr milliseconds kCaptureStop{10000};
-// The outsiders watch this long: the whole farm (discovery, ~15-20 s on the 2-core
-// machine, and its steps).
-constexpr const char* kWatchSeconds = "35";
+// The outsiders watch until the farm has ended (then they are stopped), at most this long.
+constexpr const char* kWatchSeconds = "300";
 constexpr milliseconds kWatchTimeout{60000};
 constexpr const char* kOpenssl = "/usr/bin/openssl";
 constexpr const char* kTcpdump = "/usr/bin/tcpdump";
@@ -370,8 +369,7 @@ struct FarmPhase {
   std::string pcap;
   std::string farm_tag;  // scenario ids are s<index>.<tag>
   std::map<std::string, long> foreign, cyclone;
-  int other_ca_monitor_status = -1;
-  int monitor_status = -1;
+  std::string other_ca_monitor_output;
   std::string monitor_output;
 };
 
@@ -412,18 +410,19 @@ class SecureFarm : public SecureLan {
     Process* other_monitor = nullptr;
     Process* monitor = nullptr;
     if (!sec.empty()) {
-      other_monitor = &start(
-          "c", {PHEVSIM_BINARY, "monitor", "--security", other + "/c", "--once", "--duration", kWatchSeconds},
-          env_of("c"));
+      other_monitor = &start("c", {"/bin/sh", "-c", "exec \"$0\" \"$@\" 1>&2", PHEVSIM_BINARY, "monitor", "--security",
+                                   other + "/c", "--duration", kWatchSeconds},
+                             env_of("c"));
       monitor = &start("b", {"/bin/sh", "-c", "exec \"$0\" \"$@\" 1>&2", PHEVSIM_BINARY, "monitor", "--security",
                              sec + "/b", "--once", "--duration", kWatchSeconds},
                        env_of("b"));
     }
+    std::vector<Process*> workers;
     for (const char* node : {"b", "c"}) {
-      start(node,
+      workers.push_back(&start(node,
             secured(node, {PHEVSIM_BINARY, "worker", "--group", group, "--lanes", "2", "--name",
                            std::string("worker-") + node}),
-            env_of(node));
+            env_of(node)));
     }
     Process& run = start("a",
                          secured("a", {PHEVSIM_BINARY, "farm", farm, "--workers", "0", "--wait-workers", "2", "--group",
@@ -432,6 +431,12 @@ class SecureFarm : public SecureLan {
     phase.farm_tag = std::to_string(run.pid());
     EXPECT_TRUE(run.wait(kRunTimeout)) << name << ": the farm did not finish: " << run.err();
     EXPECT_EQ(run.exit_status(), 0) << name << ": " << run.err();
+    // The farm has ended: the workers and the outsiders stop.
+    for (Process* p : workers) ::kill(p->pid(), SIGTERM);
+    for (Process* p : workers) EXPECT_TRUE(p->wait(kWatchTimeout)) << p->err();
+    for (Process* p : {&foreign, cyclone, other_monitor, monitor}) {
+      if (p != nullptr && p->running()) ::kill(p->pid(), SIGTERM);
+    }
     EXPECT_TRUE(foreign.wait(kWatchTimeout)) << foreign.err();
     phase.foreign = counts(foreign.err(), "foreign: watch");
     std::fprintf(stderr, "  [%s] %s", name.c_str(), foreign.err().substr(foreign.err().rfind("foreign:")).c_str());
@@ -442,9 +447,8 @@ class SecureFarm : public SecureLan {
     }
     if (other_monitor != nullptr) {
       EXPECT_TRUE(other_monitor->wait(kWatchTimeout)) << other_monitor->err();
-      phase.other_ca_monitor_status = other_monitor->exit_status();
+      phase.other_ca_monitor_output = other_monitor->err();
       EXPECT_TRUE(monitor->wait(kWatchTimeout)) << monitor->err();
-      phase.monitor_status = monitor->exit_status();
       phase.monitor_output = monitor->err();
     }
     ::kill(capture.pid(), SIGINT);
@@ -500,9 +504,10 @@ TEST_F(SecureFarm, ASecuredFarmEqualsThePlainOneAndShowsOutsidersNothing) {
     EXPECT_EQ(secured.cyclone.at("phevsim_writers"), 0) << "Cyclone DDS discovered a secured writer";
     EXPECT_EQ(secured.cyclone.at("phevsim_readers"), 0) << "Cyclone DDS discovered a secured reader";
   }
-  EXPECT_EQ(secured.other_ca_monitor_status, 7) << "a monitor of another CA saw something";
-  EXPECT_EQ(secured.monitor_status, 0) << "the farm's own monitor identity saw nothing: " << secured.monitor_output;
-  EXPECT_THAT(secured.monitor_output, HasSubstr("farm=secure."));
+  EXPECT_THAT(secured.other_ca_monitor_output, Not(HasSubstr("monitor: "))) << "a monitor of another CA saw something";
+  // The control: the farm's own monitor identity sees it.
+  EXPECT_THAT(secured.monitor_output, HasSubstr("." + secured.farm_tag + " "))
+      << "the farm's own monitor saw nothing: " << secured.monitor_output;
 }
 
 }  // namespace
