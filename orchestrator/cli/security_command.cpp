@@ -210,7 +210,6 @@ void init(const InitRequest& r) {
       }
     }
     publish_crl(partial, ca);
-    ::setenv(kCaDirEnv, (dir + "/" + kCaDir).c_str(), 1);
     if (std::rename(partial.c_str(), dir.c_str()) != 0) throw Error(ErrorCode::kIo, dir + ": cannot rename into place");
   } catch (...) {
     std::error_code ignored;
@@ -253,24 +252,28 @@ void renew_or_revoke(const std::string& raw_dir, const std::string& name, bool r
   const std::string dir = absolute_normal_path(raw_dir);
   const std::string ca = ca_dir_of(dir);
   const std::vector<std::string> identities = identities_named(dir, name);
-  for (const std::string& id : identities) {
+  auto revoke = [&](const std::string& id) {
     openssl({"ca", "-config", ca + "/openssl.cnf", "-revoke", id + "/" + sf::kCertificate}, "revoking " + id);
-  }
+  };
   if (renew) {
+    // The new identity first, then the old one revoked and replaced: a failure leaves
+    // the old identity working.
     for (const std::string& id : identities) {
       const IdentityName n = identity_name(dir, id);
       const std::string fresh = id + ".new-" + std::to_string(::getpid());
       try {
         issue_identity(ca, fresh, n.subject, n.role, days);
-        fs::remove_all(id);
-        fs::rename(fresh, id);
       } catch (...) {
         std::error_code ignored;
         fs::remove_all(fresh, ignored);
         throw;
       }
+      revoke(id);
+      fs::remove_all(id);
+      fs::rename(fresh, id);
     }
   } else {
+    for (const std::string& id : identities) revoke(id);
     fs::remove_all(dir + "/" + name);
   }
   publish_crl(dir, ca);
