@@ -135,9 +135,7 @@ const std::vector<RolePermissions>& security_roles() {
        {kServiceStatus, kScenarioSummary, kMonitorSample, kLoggerProgress},
        {kScenarioControl, kStepDone, kControllerSignals, kAftertreatment, kLaneAssignment, kStepBatch,
         kAftertreatmentBatch}},
-      {"worker",
-       {kWorkerStatus, kWorkerReport, kStepBatch, kAftertreatmentBatch},
-       {kLaneAssignment, kFarmTick}},
+      {"worker", {kWorkerStatus, kWorkerReport, kStepBatch, kAftertreatmentBatch}, {kLaneAssignment, kFarmTick}},
       {"monitor", {}, {kMonitorSample, kFarmProgress, kScenarioControl, kScenarioSummary}},
       {"dashboard", {}, {kMonitorSample, kFarmProgress, kScenarioControl, kScenarioSummary}},
   };
@@ -196,14 +194,12 @@ void check_security_files(const SecurityFiles& f) {
     Bio bio = open_file(f.crl);
     std::unique_ptr<X509_CRL, CrlFree> crl(PEM_read_bio_X509_CRL(bio.get(), nullptr, nullptr, nullptr));
     if (!crl) bad_file(f.crl, "not a PEM revocation list");
-    if (X509_CRL_verify(crl.get(), X509_get0_pubkey(ca.get())) != 1)
-      bad_file(f.crl, "not signed by the CA of " + f.ca);
+    if (X509_CRL_verify(crl.get(), X509_get0_pubkey(ca.get())) != 1) bad_file(f.crl, "not signed by the CA of " + f.ca);
     const ASN1_TIME* next = X509_CRL_get0_nextUpdate(crl.get());
     if (next != nullptr && X509_cmp_current_time(next) < 0)
       bad_file(f.crl, "revocation list expired on " + asn1_time_text(next) + ": `phevsim security revoke` renews it");
     X509_REVOKED* revoked = nullptr;
-    if (X509_CRL_get0_by_cert(crl.get(), &revoked, cert.get()) == 1)
-      bad_file(f.certificate, "revoked by " + f.crl);
+    if (X509_CRL_get0_by_cert(crl.get(), &revoked, cert.get()) == 1) bad_file(f.certificate, "revoked by " + f.crl);
   }
   check_signed_by(f.governance, ca.get(), f.ca);
   check_signed_by(f.permissions, ca.get(), f.ca);

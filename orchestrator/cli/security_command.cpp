@@ -89,12 +89,12 @@ std::string utc_date(uint32_t days) {
 }
 
 void check_name(const std::string& name, const char* what) {
-  const bool ok = !name.empty() && name != kCaDir &&
-                  name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-") ==
-                      std::string::npos;
+  const bool ok =
+      !name.empty() && name != kCaDir &&
+      name.find_first_not_of("abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ0123456789_-") == std::string::npos;
   if (!ok)
-    throw Error(ErrorCode::kConfig, std::string("security: ") + what + " '" + name +
-                                        "': letters, digits, '-' and '_' only (and not 'ca')");
+    throw Error(ErrorCode::kConfig,
+                std::string("security: ") + what + " '" + name + "': letters, digits, '-' and '_' only (and not 'ca')");
 }
 
 // The CA of DIR: its folder set for `openssl ca` (the config reads $PHEVSIM_CA_DIR).
@@ -192,8 +192,8 @@ void init(const InitRequest& r) {
     openssl({"genpkey", "-algorithm", "EC", "-pkeyopt", kCurve, "-out", ca + "/ca.key"}, "the CA key");
     ::chmod((ca + "/ca.key").c_str(), kPrivateFileMode);
     openssl({"req", "-new", "-x509", "-config", ca + "/openssl.cnf", "-extensions", "ca_ext", "-key", ca + "/ca.key",
-             "-subj", "/CN=phevsim CA " + fs::path(dir).filename().string(), "-days", std::to_string(r.ca_days),
-             "-out", ca + "/ca.pem"},
+             "-subj", "/CN=phevsim CA " + fs::path(dir).filename().string(), "-days", std::to_string(r.ca_days), "-out",
+             ca + "/ca.pem"},
             "the CA certificate");
     write_file_atomically(ca + "/governance.xml", services::governance_xml());
     openssl({"smime", "-sign", "-text", "-in", ca + "/governance.xml", "-out", ca + "/" + sf::kGovernance, "-signer",
@@ -217,9 +217,10 @@ void init(const InitRequest& r) {
     throw;
   }
   std::cout << "security: " << dir << ": CA, governance, " << roles.size() << " identit"
-            << (roles.size() == 1 ? "y" : "ies") << (hosts.empty() ? "" : " on each of " + std::to_string(hosts.size()) + " hosts")
-            << "; use it with PHEVSIM_DDS_SECURITY=" << (hosts.empty() ? dir : dir + "/HOST")
-            << " (keep " << dir << "/ca/ off the hosts)\n";
+            << (roles.size() == 1 ? "y" : "ies")
+            << (hosts.empty() ? "" : " on each of " + std::to_string(hosts.size()) + " hosts")
+            << "; use it with PHEVSIM_DDS_SECURITY=" << (hosts.empty() ? dir : dir + "/HOST") << " (keep " << dir
+            << "/ca/ off the hosts)\n";
 }
 
 // The identity folders NAME names inside DIR: an identity (ROLE, HOST/ROLE) or a host
@@ -330,7 +331,8 @@ int security_command(const std::vector<std::string>& args) {
     init_request.days = days;
     init(init_request);
   } else {
-    if (name.empty()) throw Error(ErrorCode::kConfig, "security " + action + ": NAME missing; see 'phevsim security --help'");
+    if (name.empty())
+      throw Error(ErrorCode::kConfig, "security " + action + ": NAME missing; see 'phevsim security --help'");
     renew_or_revoke(init_request.dir, name, action == "renew", days);
   }
   return exit_code(ExitStatus::kOk);

@@ -6,15 +6,16 @@
 #     without $PHEVSIM_DDS_SECURITY;
 #   - farm scenario-steps/s while stepping (what `phevsim farm` prints) of a farm of
 #     FARM_SIZE WLTC scenarios on 2 local workers, with and without --security.
-# Usage: tests/bench/security_overhead.sh [BUILD_DIR] [FARM_SIZE=8] [REPEATS=2]
-# Prints each figure and the ratios secured / plain (the issue's target: farm >= 70 %).
+# Usage: tests/bench/security_overhead.sh [BUILD_DIR] [FARM_SIZE=8] [REPEATS=3]
+# Prints each pair with its ratio secured / plain, then the medians (the issue's target:
+# farm >= 70 %).
 # Local transports as every default run (shared memory and UDP on 127.0.0.1); figures
 # move +-30 % between runs on shared machines: compare lines of one run only.
 set -euo pipefail
 here="$(cd "$(dirname "$0")/../.." && pwd)"
 build="${1:-$here/build}"
 farm_size="${2:-8}"
-repeats="${3:-2}"
+repeats="${3:-3}"
 phevsim="$build/orchestrator/phevsim"
 bench="$build/tests/phevsim_bench"
 scenario="$here/orchestrator/data/scenarios/wltc_cdcs.pbtxt"
@@ -32,8 +33,9 @@ FARM
 
 lock_step() {  # [security dir]: steps/s
   if [ -n "${1:-}" ]; then export PHEVSIM_DDS_SECURITY="$1"; fi
-  "$bench" --benchmark_filter='^BM_DdsLockStepSimulation$' --benchmark_format=csv 2> /dev/null |
-    sed -nE 's/.*BM_DdsLockStepSimulation.*,([0-9.e+]+)$/\1/p' | head -1
+  # Registered twice (tests/bench/dds_bench.cpp): the second, warm one counts.
+  "$bench" --benchmark_filter='BM_DdsLockStepSimulation/' --benchmark_format=csv 2> /dev/null |
+    sed -nE 's/.*BM_DdsLockStepSimulation.*,([0-9.e+]+)$/\1/p' | tail -1
   unset PHEVSIM_DDS_SECURITY
 }
 farm() {  # name [security dir]: scenario-steps/s while stepping
@@ -42,8 +44,8 @@ farm() {  # name [security dir]: scenario-steps/s while stepping
   "$phevsim" farm "$work/farm.pbtxt" --out "$work/farm_$1" --fresh --workers 2 --no-files "${extra[@]}" |
     head -1 | sed -E 's/.*\(([0-9]+) scenario-steps\/s\).*/\1/'
 }
-ratio() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.0f %%", 100 * a / b }'; }
-mean() { awk '{ s += $1; n++ } END { printf "%.0f", s / n }'; }
+ratio() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.0f", 100 * a / b }'; }
+median() { sort -n | awk '{ v[n++] = $1 } END { printf "%.0f", n % 2 ? v[(n - 1) / 2] : (v[n / 2 - 1] + v[n / 2]) / 2 }'; }
 
 echo "machine: $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg), farm of $farm_size WLTC (18,000 steps each), $repeats repeats"
 lp=(); ls=(); fp=(); fs=()
@@ -51,17 +53,20 @@ for r in $(seq "$repeats"); do
   if [ -x "$bench" ]; then
     lp+=("$(lock_step)")
     ls+=("$(lock_step "$work/sec")")
-    printf "lock step, repeat %d: plain %10.0f steps/s, secured %10.0f steps/s\n" "$r" "${lp[-1]}" "${ls[-1]}"
+    printf "lock step, repeat %d: plain %10.0f steps/s, secured %10.0f steps/s: %s %%\n" "$r" "${lp[-1]}" "${ls[-1]}" \
+      "$(ratio "${ls[-1]}" "${lp[-1]}")"
   fi
   fp+=("$(farm "plain_$r")")
   fs+=("$(farm "secured_$r" "$work/sec")")
-  printf "farm,      repeat %d: plain %10s scenario-steps/s, secured %10s scenario-steps/s\n" "$r" "${fp[-1]}" "${fs[-1]}"
+  printf "farm,      repeat %d: plain %10s scenario-steps/s, secured %10s scenario-steps/s: %s %%\n" "$r" "${fp[-1]}" \
+    "${fs[-1]}" "$(ratio "${fs[-1]}" "${fp[-1]}")"
 done
+# Medians over the repeats (a pair shares the machine's load; loads change between pairs).
 if [ ${#lp[@]} -gt 0 ]; then
-  a=$(printf "%s\n" "${ls[@]}" | mean); b=$(printf "%s\n" "${lp[@]}" | mean)
-  echo "lock step: secured / plain = $a / $b steps/s = $(ratio "$a" "$b")"
+  a=$(printf "%s\n" "${ls[@]}" | median); b=$(printf "%s\n" "${lp[@]}" | median)
+  echo "lock step: medians secured / plain = $a / $b steps/s = $(ratio "$a" "$b") %"
 else
   echo "lock step: $bench not built (cmake --build BUILD --target phevsim_bench)"
 fi
-a=$(printf "%s\n" "${fs[@]}" | mean); b=$(printf "%s\n" "${fp[@]}" | mean)
-echo "farm:      secured / plain = $a / $b scenario-steps/s = $(ratio "$a" "$b") (target >= 70 %)"
+a=$(printf "%s\n" "${fs[@]}" | median); b=$(printf "%s\n" "${fp[@]}" | median)
+echo "farm:      medians secured / plain = $a / $b scenario-steps/s = $(ratio "$a" "$b") % (target >= 70 %)"

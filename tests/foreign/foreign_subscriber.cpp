@@ -27,7 +27,6 @@
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
-
 #include <signal.h>
 
 #include <algorithm>
@@ -154,7 +153,7 @@ edds::DomainParticipant* interface_participant(int domain, const std::string& ip
   // Mask none: a participant listener with the data statuses on would take the readers'
   // on_data_available (discovery callbacks come whatever the mask).
   return edds::DomainParticipantFactory::get_instance()->create_participant(domain, qos, listener,
-                                                                           edds::StatusMask::none());
+                                                                            edds::StatusMask::none());
 }
 
 // Counts the phevsim participants discovered.

@@ -389,9 +389,9 @@ class SecureFarm : public SecureLan {
       if (!sec.empty()) argv.insert(argv.end(), {"--security", sec + "/" + node});
       return argv;
     };
-    processes_.push_back(std::make_unique<Process>(std::vector<std::string>{
-        phevsim::testing::ip_binary(), "netns", "exec", lan_->bridge_ns(), kTcpdump, "-i", "br0", "-n", "-U", "-s",
-        "0", "-Z", "root", "-w", phase.pcap, "udp"}));
+    processes_.push_back(std::make_unique<Process>(
+        std::vector<std::string>{phevsim::testing::ip_binary(), "netns", "exec", lan_->bridge_ns(), kTcpdump, "-i",
+                                 "br0", "-n", "-U", "-s", "0", "-Z", "root", "-w", phase.pcap, "udp"}));
     Process& capture = *processes_.back();
     EXPECT_TRUE(wait_for_output(capture, "listening on", kReadyTimeout)) << capture.err();
     Process& foreign = start("b",
@@ -402,27 +402,30 @@ class SecureFarm : public SecureLan {
     Process* cyclone = nullptr;
 #ifdef PHEVSIM_CYCLONE_WATCHER
     cyclone = &start("c", {PHEVSIM_CYCLONE_WATCHER, std::to_string(test_domain()), kWatchSeconds},
-                     {{"CYCLONEDDS_URI", "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface "
-                                         "address=\"" +
-                                             lan_->address("c") + "\"/></Interfaces></General></Domain></CycloneDDS>"}});
+                     {{"CYCLONEDDS_URI",
+                       "<CycloneDDS><Domain id=\"any\"><General><Interfaces><NetworkInterface "
+                       "address=\"" +
+                           lan_->address("c") + "\"/></Interfaces></General></Domain></CycloneDDS>"}});
     EXPECT_TRUE(wait_for_output(*cyclone, "cyclone: ready", kReadyTimeout)) << cyclone->err();
 #endif
     Process* other_monitor = nullptr;
     Process* monitor = nullptr;
     if (!sec.empty()) {
-      other_monitor = &start("c", {"/bin/sh", "-c", "exec \"$0\" \"$@\" 1>&2", PHEVSIM_BINARY, "monitor", "--security",
-                                   other + "/c", "--duration", kWatchSeconds},
+      other_monitor = &start("c",
+                             {"/bin/sh", "-c", "exec \"$0\" \"$@\" 1>&2", PHEVSIM_BINARY, "monitor", "--security",
+                              other + "/c", "--duration", kWatchSeconds},
                              env_of("c"));
-      monitor = &start("b", {"/bin/sh", "-c", "exec \"$0\" \"$@\" 1>&2", PHEVSIM_BINARY, "monitor", "--security",
-                             sec + "/b", "--once", "--duration", kWatchSeconds},
+      monitor = &start("b",
+                       {"/bin/sh", "-c", "exec \"$0\" \"$@\" 1>&2", PHEVSIM_BINARY, "monitor", "--security", sec + "/b",
+                        "--once", "--duration", kWatchSeconds},
                        env_of("b"));
     }
     std::vector<Process*> workers;
     for (const char* node : {"b", "c"}) {
       workers.push_back(&start(node,
-            secured(node, {PHEVSIM_BINARY, "worker", "--group", group, "--lanes", "2", "--name",
-                           std::string("worker-") + node}),
-            env_of(node)));
+                               secured(node, {PHEVSIM_BINARY, "worker", "--group", group, "--lanes", "2", "--name",
+                                              std::string("worker-") + node}),
+                               env_of(node)));
     }
     Process& run = start("a",
                          secured("a", {PHEVSIM_BINARY, "farm", farm, "--workers", "0", "--wait-workers", "2", "--group",
@@ -484,7 +487,8 @@ TEST_F(SecureFarm, ASecuredFarmEqualsThePlainOneAndShowsOutsidersNothing) {
 
   // The controls: without security the capture holds the ids and the outsiders see the farm.
   const std::string plain_wire = read_text(plain.pcap), secured_wire = read_text(secured.pcap);
-  EXPECT_NE(plain_wire.find("s1." + plain.farm_tag), std::string::npos) << "the capture of the plain farm misses its ids";
+  EXPECT_NE(plain_wire.find("s1." + plain.farm_tag), std::string::npos)
+      << "the capture of the plain farm misses its ids";
   EXPECT_GT(plain.foreign.at("matched_writers"), 0);
   EXPECT_GT(plain.foreign.at("samples"), 0);
   if (!plain.cyclone.empty()) {
