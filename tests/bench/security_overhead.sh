@@ -48,25 +48,30 @@ ratio() { awk -v a="$1" -v b="$2" 'BEGIN { printf "%.0f", 100 * a / b }'; }
 median() { sort -n | awk '{ v[n++] = $1 } END { printf "%.0f", n % 2 ? v[(n - 1) / 2] : (v[n / 2 - 1] + v[n / 2]) / 2 }'; }
 
 echo "machine: $(nproc) cores, load $(cut -d' ' -f1-3 /proc/loadavg), farm of $farm_size WLTC (18,000 steps each), $repeats repeats"
-lp=(); ls=(); fp=(); fs=()
+lp=(); ls=(); fp=(); fs=(); lr=(); fr=()
 for r in $(seq "$repeats"); do
   if [ -x "$bench" ]; then
     lp+=("$(lock_step)")
     ls+=("$(lock_step "$work/sec")")
     printf "lock step, repeat %d: plain %10.0f steps/s, secured %10.0f steps/s: %s %%\n" "$r" "${lp[-1]}" "${ls[-1]}" \
       "$(ratio "${ls[-1]}" "${lp[-1]}")"
+    lr+=("$(ratio "${ls[-1]}" "${lp[-1]}")")
   fi
   fp+=("$(farm "plain_$r")")
   fs+=("$(farm "secured_$r" "$work/sec")")
   printf "farm,      repeat %d: plain %10s scenario-steps/s, secured %10s scenario-steps/s: %s %%\n" "$r" "${fp[-1]}" \
     "${fs[-1]}" "$(ratio "${fs[-1]}" "${fp[-1]}")"
+  fr+=("$(ratio "${fs[-1]}" "${fp[-1]}")")
 done
-# Medians over the repeats (a pair shares the machine's load; loads change between pairs).
+# Medians over the repeats: of the pairs' ratios (the two runs of a pair share the
+# machine's load, which changes between pairs), and of each column.
 if [ ${#lp[@]} -gt 0 ]; then
   a=$(printf "%s\n" "${ls[@]}" | median); b=$(printf "%s\n" "${lp[@]}" | median)
-  echo "lock step: medians secured / plain = $a / $b steps/s = $(ratio "$a" "$b") %"
+  echo "lock step: median of the pair ratios $(printf "%s\n" "${lr[@]}" | median) %;" \
+    "medians secured / plain = $a / $b steps/s = $(ratio "$a" "$b") %"
 else
   echo "lock step: $bench not built (cmake --build BUILD --target phevsim_bench)"
 fi
 a=$(printf "%s\n" "${fs[@]}" | median); b=$(printf "%s\n" "${fp[@]}" | median)
-echo "farm:      medians secured / plain = $a / $b scenario-steps/s = $(ratio "$a" "$b") % (target >= 70 %)"
+echo "farm:      median of the pair ratios $(printf "%s\n" "${fr[@]}" | median) % (target >= 70 %);" \
+  "medians secured / plain = $a / $b scenario-steps/s = $(ratio "$a" "$b") %"
