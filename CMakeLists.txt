@@ -29,7 +29,9 @@ find_package(Torch REQUIRED)
 if(PHEVSIM_WITH_DDS)
   find_package(fastcdr REQUIRED)
   find_package(fastrtps REQUIRED)
-  find_package(OpenSSL REQUIRED COMPONENTS Crypto)  # content hashes of farm assignments (services)
+  # OpenSSL 3: DDS Security's checks (services/dds_security.cpp) and the content hashes
+  # of farm assignments (services/content_store.cpp).
+  find_package(OpenSSL 3 REQUIRED COMPONENTS Crypto)
 endif()
 
 # Run-time data (cycles, maps, vehicles, scenarios): PHEVSIM_DATA_DIR, else found from
