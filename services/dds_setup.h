@@ -71,6 +71,9 @@ constexpr const char* kFarmProgress = "phevsim/farm_progress";
 // Exhaust aftertreatment (issue 17): kLog and kBatch QoS.
 constexpr const char* kAftertreatment = "phevsim/aftertreatment";
 constexpr const char* kAftertreatmentBatch = "phevsim/aftertreatment_batch";
+
+// Time-advance grants of `phevsim run` (issue 19): kStep QoS.
+constexpr const char* kTimeGrant = "phevsim/time_grant";
 }  // namespace topic
 
 // Sizes of the QoS. max_instances must be sized: Fast DDS' default of 10 keyed
@@ -165,7 +168,7 @@ void destroy_participant(eprosima::fastdds::dds::DomainParticipant* participant)
 
 // The QoS of the three kinds of topic.
 enum class TopicKind {
-  kStep,     // tick, measurement, command: reliable, volatile, keep last kStepDepth
+  kStep,     // tick, time_grant, measurement, command: reliable, volatile, keep last kStepDepth
   kLog,      // step_done, lane_assignment: reliable, volatile, keep all (a logger never misses a step)
   kState,    // scenario_control, service_status, scenario_summary, worker_status: reliable, transient local
   kBatch,    // step_batch: reliable, volatile, keep all, kBatchBacklog per scenario, fast heartbeat

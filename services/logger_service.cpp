@@ -2,10 +2,11 @@
 // feeds each step, in step order, to the same SummaryBuilder and TraceWriter as the
 // in-process runner, writes trace.csv and summary.json atomically after the last
 // step, and publishes the ScenarioSummary the orchestrator (or farm) waits for.
-// Steps arrive one by one (StepDone, `phevsim run`) or in batches from farm workers
-// (StepBatch, `phevsim farm`; the scenario comes with its LaneAssignment), each joined
-// with its aftertreatment: StepDone(k) with Aftertreatment(k+1), a StepBatch with the
-// AftertreatmentBatch of the same k_first. For watchers it publishes each scenario's
+// Steps arrive in batches (StepBatch), from the plant (`phevsim run`, a scenario of
+// ScenarioControl) or from farm workers (`phevsim farm`; the scenario comes with its
+// LaneAssignment), each joined with the AftertreatmentBatch of the same k_first. A run
+// scenario's steps are then checked and joined one by one (StepDone k with
+// Aftertreatment k+1, and with ControllerSignals k when the trace has them). For watchers it publishes each scenario's
 // state at a low rate (MonitorSample).
 #include <spdlog/spdlog.h>
 
@@ -95,11 +96,9 @@ class LoggerService {
       : farm_suffix_(farm_tag.empty() ? "" : "." + farm_tag),
         node_(o.domain_id, farm_tag.empty() ? "logger" : farm_logger_role(farm_tag), o.group),
         control_(node_.reader<dds::ScenarioControlPubSubType>(topic::kScenarioControl, TopicKind::kState)),
-        done_(node_.reader<dds::StepDonePubSubType>(topic::kStepDone, TopicKind::kLog)),
         signals_(node_.reader<dds::ControllerSignalsPubSubType>(topic::kControllerSignals, TopicKind::kLog)),
         assignments_(node_.reader<dds::LaneAssignmentPubSubType>(topic::kLaneAssignment, TopicKind::kLog)),
         batches_(node_.reader<dds::StepBatchPubSubType>(topic::kStepBatch, TopicKind::kBatch)),
-        aftertreatment_(node_.reader<dds::AftertreatmentPubSubType>(topic::kAftertreatment, TopicKind::kLog)),
         aftertreatment_batches_(
             node_.reader<dds::AftertreatmentBatchPubSubType>(topic::kAftertreatmentBatch, TopicKind::kBatch)),
         progress_(node_.writer<dds::LoggerProgressPubSubType>(topic::kLoggerProgress, TopicKind::kStep)),
@@ -115,8 +114,6 @@ class LoggerService {
       node_.inbox().wait_for(std::chrono::milliseconds(kPollPeriod_ms));
       host_.handle_controls();
       handle_signals();
-      handle_aftertreatment();
-      handle_steps();
       handle_assignments();
       // After new batches, and every poll period while farm scenarios are held (the
       // farm holds its workers back until it hears of progress: never leave it waiting).
@@ -132,49 +129,38 @@ class LoggerService {
                                        c.output_dir().to_string());
   }
 
-  void handle_steps() {
-    steps_.clear();
-    done_.drain(steps_);
-    for (const auto& s : steps_) {
-      const std::string id = id_of(s);
-      HostedLog* found = host_.find(id, "step");
-      if (found == nullptr) continue;
-      HostedLog& h = *found;
-      const uint64_t expected = h.next_k + h.waiting_steps.size();
-      std::string wrong = check_step_done(s);
-      if (wrong.empty() && (h.finished || s.k() != expected)) {
-        wrong = "wrong step, the logger expects step " + std::to_string(expected);
-      }
-      if (!wrong.empty()) {
-        status_.reject(id, s.k(), "StepDone(" + std::to_string(s.k()) + "): " + wrong);
-        continue;
-      }
-      h.waiting_steps.push_back(s);
-      log_waiting(id, h);
+  void accept_step(const std::string& id, const dds::StepDone& s) {
+    HostedLog* found = host_.find(id, "step");
+    if (found == nullptr) return;
+    HostedLog& h = *found;
+    const uint64_t expected = h.next_k + h.waiting_steps.size();
+    std::string wrong = check_step_done(s);
+    if (wrong.empty() && (h.finished || s.k() != expected)) {
+      wrong = "wrong step, the logger expects step " + std::to_string(expected);
     }
+    if (!wrong.empty()) {
+      status_.reject(id, s.k(), "StepDone(" + std::to_string(s.k()) + "): " + wrong);
+      return;
+    }
+    h.waiting_steps.push_back(s);
+    log_waiting(id, h);
   }
 
   // Aftertreatment(k+1) completes StepDone(k); sample 0 (the start) logs nothing.
-  void handle_aftertreatment() {
-    aftertreatment_in_.clear();
-    aftertreatment_.drain(aftertreatment_in_);
-    for (const auto& a : aftertreatment_in_) {
-      const std::string id = id_of(a);
-      if (!host_.hosts(id)) continue;  // another logger's scenario
-      HostedLog& h = *host_.find(id, "Aftertreatment");
-      if (a.k() == 0) continue;
-      const uint64_t expected = h.next_k + 1 + h.waiting_aftertreatment.size();
-      std::string wrong = check_aftertreatment(a);
-      if (wrong.empty() && (h.finished || a.k() != expected)) {
-        wrong = "wrong step, the logger expects step " + std::to_string(expected);
-      }
-      if (!wrong.empty()) {
-        status_.reject(id, a.k(), "Aftertreatment(" + std::to_string(a.k()) + "): " + wrong);
-        continue;
-      }
-      h.waiting_aftertreatment.push_back(a);
-      log_waiting(id, h);
+  void accept_aftertreatment(const std::string& id, const dds::Aftertreatment& a) {
+    HostedLog& h = *host_.find(id, "Aftertreatment");
+    if (a.k() == 0) return;
+    const uint64_t expected = h.next_k + 1 + h.waiting_aftertreatment.size();
+    std::string wrong = check_aftertreatment(a);
+    if (wrong.empty() && (h.finished || a.k() != expected)) {
+      wrong = "wrong step, the logger expects step " + std::to_string(expected);
     }
+    if (!wrong.empty()) {
+      status_.reject(id, a.k(), "Aftertreatment(" + std::to_string(a.k()) + "): " + wrong);
+      return;
+    }
+    h.waiting_aftertreatment.push_back(a);
+    log_waiting(id, h);
   }
 
   // ControllerSignals of the scenarios whose trace has them: joined with their steps.
@@ -299,7 +285,13 @@ class LoggerService {
   bool handle_aftertreatment_batches() {
     aftertreatment_batches_in_.clear();
     aftertreatment_batches_.drain(aftertreatment_batches_in_);
-    for (const auto& b : aftertreatment_batches_in_) park_aftertreatment(b);
+    for (const auto& b : aftertreatment_batches_in_) {
+      if (host_.hosts(id_of(b))) {
+        queue_hosted(b);
+      } else {
+        park_aftertreatment(b);
+      }
+    }
     return !aftertreatment_batches_in_.empty();
   }
 
@@ -331,8 +323,31 @@ class LoggerService {
   bool handle_batches() {
     batches_in_.clear();
     batches_.drain(batches_in_);
-    for (const auto& b : batches_in_) log_batch(b);
+    for (const auto& b : batches_in_) {
+      if (host_.hosts(id_of(b))) {
+        queue_hosted(b);
+      } else {
+        log_batch(b);
+      }
+    }
     return !batches_in_.empty();
+  }
+
+  // A batch of a `phevsim run` scenario (the plant's): its steps go the way of single
+  // StepDone samples, checked and joined one by one.
+  void queue_hosted(const dds::StepBatch& b) {
+    const std::string id = id_of(b);
+    for (auto s : b.steps()) {
+      s.scenario_id(id);
+      accept_step(id, s);
+    }
+  }
+  void queue_hosted(const dds::AftertreatmentBatch& b) {
+    const std::string id = id_of(b);
+    for (auto a : b.samples()) {
+      a.scenario_id(id);
+      accept_aftertreatment(id, a);
+    }
   }
 
   void publish_progress() {
@@ -423,9 +438,10 @@ class LoggerService {
     }
   }
 
-  // Ready once a StepDone writer (the plant) is matched.
+  // Ready once the plant's batch writers are matched.
   void announce_ready() {
-    if (done_.matched_with(node_.peer("plant")) < 1) return;
+    const std::string plant = node_.peer("plant");
+    if (batches_.matched_with(plant) < 1 || aftertreatment_batches_.matched_with(plant) < 1) return;
     host_.announce_ready();
   }
 
@@ -471,11 +487,9 @@ class LoggerService {
   std::string farm_suffix_;  // ".TAG" of the farm served (`--farm TAG`), "" for any
   Node node_;
   Reader<dds::ScenarioControl>& control_;
-  Reader<dds::StepDone>& done_;
   Reader<dds::ControllerSignals>& signals_;
   Reader<dds::LaneAssignment>& assignments_;
   Reader<dds::StepBatch>& batches_;
-  Reader<dds::Aftertreatment>& aftertreatment_;
   Reader<dds::AftertreatmentBatch>& aftertreatment_batches_;
   Writer<dds::LoggerProgress>& progress_;
   Writer<dds::MonitorSample>& monitor_;
@@ -483,12 +497,10 @@ class LoggerService {
   Writer<dds::ServiceStatus>& status_writer_;
   StatusReporter status_;
   ScenarioHost<HostedLog> host_;
-  std::vector<dds::StepDone> steps_;
   std::vector<dds::ControllerSignals> signals_in_;
   std::map<std::string, std::unique_ptr<HostedLog>> farm_logs_;
   std::map<std::string, std::vector<dds::StepBatch>> early_;
   std::map<std::string, std::vector<dds::AftertreatmentBatch>> early_aftertreatment_;
-  std::vector<dds::Aftertreatment> aftertreatment_in_;
   std::vector<dds::AftertreatmentBatch> aftertreatment_batches_in_;
   std::vector<dds::LaneAssignment> assignments_in_;
   std::vector<dds::StepBatch> batches_in_;

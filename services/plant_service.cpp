@@ -1,10 +1,13 @@
 // `phevsim plant`: the vehicle of every scenario it hosts (docs/dds-interface.md).
 //
-// Per scenario: START loads the scenario (make_simulation's params and state);
-// Tick(0) -> publish Aftertreatment(0) and Measurement(0). Then for each k: with Tick(k)
-// and a valid Command(k) in hand, advance k -> k+1, publish Aftertreatment(k+1),
-// Measurement(k+1) and StepDone(k), so that the controller works while the
-// orchestrator ticks.
+// Per scenario: START loads the scenario (make_simulation's params and state). The
+// orchestrator grants steps (TimeGrant: every k < k_end); inside the grant the plant
+// publishes Aftertreatment(k) and Measurement(k), and with a valid Command(k) in hand
+// advances k -> k+1 and at once publishes Measurement(k+1), so plant and controller
+// exchange one round trip per step with nobody else on the path. The steps go to the
+// logger and the orchestrator in StepBatch / AftertreatmentBatch (one per
+// steps_per_batch steps, at the grant's end and after the last step), and one by one
+// as StepDone only while a reader of step_done is matched (a watcher of every step).
 #include <spdlog/spdlog.h>
 
 #include <memory>
@@ -20,18 +23,25 @@
 namespace phevsim::services {
 namespace {
 
+// The attempt of every StepBatch of a `phevsim run` scenario (farms count attempts).
+constexpr uint32_t kRunAttempt = 1;
+
 struct HostedPlant {
   explicit HostedPlant(const std::string& path) : scenario(load_scenario(path)), sim(make_simulation(scenario)) {}
   LoadedScenario scenario;  // sim refers to it: never moved (held by unique_ptr)
   Simulation sim;
-  uint64_t next_k = 0;  // the step to integrate next
+  uint64_t next_k = 0;   // the step to integrate next
+  uint64_t k_end = 0;    // granted: steps < k_end may be integrated
+  uint32_t batch_steps = 1;
   bool ready = false;
   bool measured = false;  // Measurement(next_k) published
-  bool have_tick = false;
   bool have_command = false;
   Measurement measurement;
   Command command;
   StepRecord last;  // of the step k-1 -> k, for Aftertreatment(k)
+  // Steps integrated and not yet published, from batch.k_first() on.
+  dds::StepBatch batch;
+  dds::AftertreatmentBatch aftertreatment_batch;
 };
 
 class PlantService {
@@ -39,11 +49,14 @@ class PlantService {
   explicit PlantService(const ServiceOptions& o)
       : node_(o.domain_id, "plant", o.group),
         control_(node_.reader<dds::ScenarioControlPubSubType>(topic::kScenarioControl, TopicKind::kState)),
-        tick_(node_.reader<dds::TickPubSubType>(topic::kTick, TopicKind::kStep)),
+        grant_(node_.reader<dds::TimeGrantPubSubType>(topic::kTimeGrant, TopicKind::kStep)),
         command_(node_.reader<dds::ControlCommandPubSubType>(topic::kControlCommand, TopicKind::kStep)),
         measurement_(node_.writer<dds::VehicleMeasurementPubSubType>(topic::kVehicleMeasurement, TopicKind::kStep)),
         done_(node_.writer<dds::StepDonePubSubType>(topic::kStepDone, TopicKind::kLog)),
         aftertreatment_(node_.writer<dds::AftertreatmentPubSubType>(topic::kAftertreatment, TopicKind::kLog)),
+        batch_(node_.writer<dds::StepBatchPubSubType>(topic::kStepBatch, TopicKind::kBatch)),
+        aftertreatment_batch_(
+            node_.writer<dds::AftertreatmentBatchPubSubType>(topic::kAftertreatmentBatch, TopicKind::kBatch)),
         status_writer_(node_.writer<dds::ServiceStatusPubSubType>(topic::kServiceStatus, TopicKind::kState)),
         status_(status_writer_, dds::ROLE_PLANT, "plant"),
         host_(control_, status_, "plant", load, [this](const std::string& id) { release(id); }) {}
@@ -52,7 +65,7 @@ class PlantService {
     while (!stop_requested()) {
       node_.inbox().wait_for(std::chrono::milliseconds(kPollPeriod_ms));
       host_.handle_controls();
-      handle_ticks();
+      handle_grants();
       handle_commands();
       announce_ready();
     }
@@ -73,26 +86,37 @@ class PlantService {
     forget_instance(measurement_, id);
     forget_instance(done_, id);
     forget_instance(aftertreatment_, id);
+    forget_instance(batch_, id);
+    forget_instance(aftertreatment_batch_, id);
     spdlog::info("stopped {}", id);
   }
 
-  void handle_ticks() {
-    ticks_.clear();
-    tick_.drain(ticks_);
-    for (const auto& t : ticks_) {
-      const std::string id = id_of(t);
-      HostedPlant* found = host_.find(id, "tick");
+  void handle_grants() {
+    grants_.clear();
+    grant_.drain(grants_);
+    for (const auto& g : grants_) {
+      const std::string id = id_of(g);
+      HostedPlant* found = host_.find(id, "time grant");
       if (found == nullptr) continue;
       HostedPlant& h = *found;
-      if (!h.ready || t.k() != h.next_k || h.have_tick) {
-        status_.reject(
-            id, t.k(),
-            "Tick(" + std::to_string(t.k()) + "): the plant expects Tick(" + std::to_string(h.next_k) + ") once");
+      const uint64_t steps = h.scenario.sampled.steps;
+      std::string wrong;
+      if (!h.ready) {
+        wrong = "the plant has not announced READY";
+      } else if (g.k_end() > steps) {
+        wrong = "k_end beyond the scenario's " + std::to_string(steps) + " steps";
+      } else if (g.steps_per_batch() < 1 || g.steps_per_batch() > dds::kStepsPerBatchMax) {
+        wrong = "steps_per_batch = " + std::to_string(g.steps_per_batch()) + " is not in 1.." +
+                std::to_string(dds::kStepsPerBatchMax);
+      }
+      if (!wrong.empty()) {
+        status_.reject(id, g.k_end(), "TimeGrant(" + std::to_string(g.k_end()) + "): " + wrong);
         continue;
       }
-      h.have_tick = true;
-      if (!h.measured) publish_measurement(id, h);
-      try_step(id, h);
+      if (g.k_end() <= h.k_end) continue;  // grants only grow
+      h.k_end = g.k_end();
+      h.batch_steps = g.steps_per_batch();
+      if (!h.measured && h.next_k < h.k_end) publish_measurement(id, h);
     }
   }
 
@@ -108,7 +132,7 @@ class PlantService {
       std::string wrong = check_command(c, h.sim.params.engine);
       if (wrong.empty() && c.k() != h.next_k) {
         wrong = "wrong step, the plant waits for the command of step " + std::to_string(h.next_k);
-      } else if (wrong.empty() && (!h.measured || h.have_command)) {
+      } else if (wrong.empty() && (!h.measured || h.have_command)) {  // measured: granted
         wrong = "unexpected: the plant has " + std::string(h.have_command ? "the command of this step already"
                                                                           : "not published this step's measurement");
       }
@@ -124,9 +148,10 @@ class PlantService {
 
   void announce_ready() {
     // Matched with the very services (a monitor's reader must not stand in for them).
-    if (measurement_.matched_with(node_.peer("controller")) < 1 || done_.matched_with(node_.peer("orchestrator")) < 1 ||
-        done_.matched_with(node_.peer("logger")) < 1 || aftertreatment_.matched_with(node_.peer("controller")) < 1 ||
-        aftertreatment_.matched_with(node_.peer("logger")) < 1) {
+    const std::string controller = node_.peer("controller"), logger = node_.peer("logger");
+    if (measurement_.matched_with(controller) < 1 || aftertreatment_.matched_with(controller) < 1 ||
+        batch_.matched_with(node_.peer("orchestrator")) < 1 || batch_.matched_with(logger) < 1 ||
+        aftertreatment_batch_.matched_with(logger) < 1) {
       return;
     }
     host_.announce_ready();
@@ -153,36 +178,60 @@ class PlantService {
   }
 
   void try_step(const std::string& id, HostedPlant& h) {
-    if (!h.have_tick || !h.have_command) return;
+    if (!h.have_command) return;
     const uint64_t k = h.next_k;
+    const uint64_t steps = h.scenario.sampled.steps;
     const uint64_t step_ns = h.scenario.sampled.step_ns;
+    if (h.batch.steps().empty()) {
+      h.batch.k_first(k);
+      h.aftertreatment_batch.k_first(k);
+    }
     h.last = advance(h.sim.params, h.sim.state, h.scenario.sampled, h.measurement, h.command);
     const StepRecord& r = h.last;
     ++h.next_k;
-    h.have_tick = h.have_command = h.measured = false;
-    // The next measurement first: it starts the controller's work for k+1 while the
-    // orchestrator handles StepDone(k). After the last step only the aftertreatment.
-    if (h.next_k < h.scenario.sampled.steps) {
-      publish_measurement(id, h);
-    } else {
-      publish_aftertreatment(id, h, r.catalyst_temperature_C);
+    h.have_command = h.measured = false;
+    // The next measurement first: it starts the controller's work for k+1.
+    if (h.next_k < h.k_end) publish_measurement(id, h);
+    h.batch.steps().emplace_back();
+    to_dds(k, (k + 1) * step_ns, h.command, r, h.sim.state.battery, h.batch.steps().back());
+    h.aftertreatment_batch.samples().emplace_back();
+    to_dds(h.next_k, r.catalyst_temperature_C, &r, h.aftertreatment_batch.samples().back());
+    if (done_.matched() > 0) {  // a watcher of every step
+      done_out_ = h.batch.steps().back();
+      done_out_.scenario_id(id);
+      if (!done_.write(done_out_)) status_.report(id, k, dds::STATE_FAILED, "plant cannot publish StepDone");
     }
-    to_dds(k, (k + 1) * step_ns, h.command, r, h.sim.state.battery, done_out_);
-    done_out_.scenario_id(id);
-    if (!done_.write(done_out_)) status_.report(id, k, dds::STATE_FAILED, "plant cannot publish StepDone");
+    if (h.batch.steps().size() >= h.batch_steps || h.next_k == h.k_end || h.next_k == steps) publish_batch(id, h);
+  }
+
+  // The steps integrated since the last batch, then the batch is empty again.
+  void publish_batch(const std::string& id, HostedPlant& h) {
+    h.batch.scenario_id(id);
+    h.batch.attempt(kRunAttempt);
+    h.aftertreatment_batch.scenario_id(id);
+    h.aftertreatment_batch.attempt(kRunAttempt);
+    // The aftertreatment first: the logger joins the two, and the orchestrator counts
+    // steps on the step batch.
+    if (!aftertreatment_batch_.write(h.aftertreatment_batch) || !batch_.write(h.batch)) {
+      status_.report(id, h.batch.k_first(), dds::STATE_FAILED, "plant cannot publish a step batch");
+    }
+    h.batch.steps().clear();
+    h.aftertreatment_batch.samples().clear();
   }
 
   Node node_;
   Reader<dds::ScenarioControl>& control_;
-  Reader<dds::Tick>& tick_;
+  Reader<dds::TimeGrant>& grant_;
   Reader<dds::ControlCommand>& command_;
   Writer<dds::VehicleMeasurement>& measurement_;
   Writer<dds::StepDone>& done_;
   Writer<dds::Aftertreatment>& aftertreatment_;
+  Writer<dds::StepBatch>& batch_;
+  Writer<dds::AftertreatmentBatch>& aftertreatment_batch_;
   Writer<dds::ServiceStatus>& status_writer_;
   StatusReporter status_;
   ScenarioHost<HostedPlant> host_;
-  std::vector<dds::Tick> ticks_;
+  std::vector<dds::TimeGrant> grants_;
   std::vector<dds::ControlCommand> commands_;
   dds::VehicleMeasurement measurement_out_;
   dds::StepDone done_out_;

@@ -33,7 +33,7 @@ foreach(area ${TEST_AREAS})
       add_dependencies(${target} phevsim)
     endif()
     set(extra_properties)
-    if(target MATCHES "^(orchestrator_dds_(load|dds_run|farm|farm_pool|netns|monitor)|services_foreign_subscriber|orchestrator_studies_reproduce|orchestrator_cli_exit_codes)_test$")
+    if(target MATCHES "^(orchestrator_dds_(load|dds_run|farm|farm_pool|netns|monitor)|services_foreign_(subscriber|controller)|orchestrator_studies_reproduce|orchestrator_cli_exit_codes)_test$")
       # Multi-process DDS runs (up to a dozen processes on a 2-core machine): one at a
       # time, so that the stop-time bound of the fault tests (2 s) measures the system,
       # not the contention of other tests.
@@ -106,6 +106,16 @@ if(TARGET services_foreign_subscriber_test)
   target_compile_definitions(services_foreign_subscriber_test
                              PRIVATE PHEVSIM_FOREIGN_SUBSCRIBER="$<TARGET_FILE:phevsim_foreign_subscriber>")
   add_dependencies(services_foreign_subscriber_test phevsim_foreign_subscriber)
+endif()
+# A foreign controller (tests/foreign/), written the same way: it takes the place of
+# `phevsim controller` (services_foreign_controller_test).
+add_executable(phevsim_foreign_controller foreign/foreign_controller.cpp ${FOREIGN_GEN})
+target_include_directories(phevsim_foreign_controller PRIVATE ${FOREIGN_GEN_DIR})
+target_link_libraries(phevsim_foreign_controller PRIVATE fastrtps fastcdr Threads::Threads)
+if(TARGET services_foreign_controller_test)
+  target_compile_definitions(services_foreign_controller_test
+                             PRIVATE PHEVSIM_FOREIGN_CONTROLLER="$<TARGET_FILE:phevsim_foreign_controller>")
+  add_dependencies(services_foreign_controller_test phevsim_foreign_controller)
 endif()
 
 # Benchmarks (run with `deploy/dev.sh bench`; speed is never asserted by a test).

@@ -4,6 +4,7 @@
 #include <stdlib.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <iostream>
@@ -33,6 +34,7 @@ constexpr int kRoles = 3;  // plant, controller, logger
 constexpr const char* kRoleNames[kRoles] = {"plant", "controller", "logger"};
 constexpr uint32_t kMaxRejectWarnings = 20;
 constexpr int kStopAckTimeout_s = 2;
+constexpr uint64_t kWindowsAhead = 2;  // windows granted beyond the steps reported
 
 int role_index(dds::ServiceRole role) {
   switch (role) {
@@ -81,8 +83,9 @@ class LossWatch final : public edds::DomainParticipantListener {
 struct JobState {
   const DdsJob* job = nullptr;
   bool ready[kRoles] = {false, false, false};
-  bool started = false;  // Tick(0) sent
-  uint64_t next_k = 0;   // StepDone expected next
+  bool started = false;  // the first grant sent
+  uint64_t next_k = 0;   // steps reported (the k_first of the StepBatch expected next)
+  uint64_t granted = 0;  // k_end of the last grant
   bool summary_received = false;
   results::RunSummary summary;
   uint32_t reject_warnings = 0;
@@ -96,8 +99,8 @@ class Orchestrator {
         watch_(o.group),
         node_(o.domain_id, "orchestrator", o.group, &watch_),
         control_(node_.writer<dds::ScenarioControlPubSubType>(topic::kScenarioControl, TopicKind::kState)),
-        tick_(node_.writer<dds::TickPubSubType>(topic::kTick, TopicKind::kStep)),
-        done_(node_.reader<dds::StepDonePubSubType>(topic::kStepDone, TopicKind::kLog)),
+        grant_(node_.writer<dds::TimeGrantPubSubType>(topic::kTimeGrant, TopicKind::kStep)),
+        batch_(node_.reader<dds::StepBatchPubSubType>(topic::kStepBatch, TopicKind::kBatch)),
         status_(node_.reader<dds::ServiceStatusPubSubType>(topic::kServiceStatus, TopicKind::kState)),
         summary_(node_.reader<dds::ScenarioSummaryPubSubType>(topic::kScenarioSummary, TopicKind::kState)) {}
 
@@ -219,47 +222,58 @@ class Orchestrator {
   }
 
   bool start_ready_jobs() {
-    // Tick(0) only when our tick writer reaches the plant too (discovery complete).
-    if (tick_.matched_with(node_.peer("plant")) < 1) return false;
+    // The first grant only when our grant writer reaches the plant too (discovery complete).
+    if (grant_.matched_with(node_.peer("plant")) < 1) return false;
     bool any = false;
     for (auto& [id, s] : states_) {
       if (s.started || !(s.ready[0] && s.ready[1] && s.ready[2])) continue;
       s.started = true;
       any = true;
-      send_tick(id, 0, *s.job);
+      extend_grant(id, s);
     }
     return any;
   }
 
-  void send_tick(const std::string& id, uint64_t k, const DdsJob& j) {
-    tick_out_.scenario_id(id);
-    tick_out_.k(k);
-    tick_out_.time_ns(k * j.step_ns);
-    if (!tick_.write(tick_out_)) throw Error(ErrorCode::kRuntime, "cannot publish Tick(" + std::to_string(k) + ")");
+  // Keeps kWindowsAhead windows granted beyond the steps reported, so that the plant
+  // goes on while a batch and the next grant travel.
+  void extend_grant(const std::string& id, JobState& s) {
+    const uint64_t window = std::clamp<uint64_t>(s.job->window_steps, 1, dds::kStepsPerBatchMax);
+    const uint64_t k_end = std::min(s.job->steps, s.next_k + kWindowsAhead * window);
+    if (k_end <= s.granted) return;
+    s.granted = k_end;
+    grant_out_.scenario_id(id);
+    grant_out_.k_end(k_end);
+    grant_out_.steps_per_batch(static_cast<uint32_t>(window));
+    if (!grant_.write(grant_out_)) {
+      throw Error(ErrorCode::kRuntime, "cannot publish TimeGrant(" + std::to_string(k_end) + ")");
+    }
   }
 
   bool handle_steps() {
-    steps_.clear();
-    done_.drain(steps_);
-    for (const auto& d : steps_) {
-      auto it = states_.find(services::id_of(d));
+    batches_.clear();
+    batch_.drain(batches_);
+    for (const auto& b : batches_) {
+      auto it = states_.find(services::id_of(b));
       if (it == states_.end()) continue;
       JobState& s = it->second;
-      if (!s.started || d.k() != s.next_k || s.next_k >= s.job->steps) {
+      const uint64_t n = b.steps().size();
+      if (!s.started || b.k_first() != s.next_k || n == 0 || s.next_k + n > s.granted) {
         if (++s.reject_warnings <= kMaxRejectWarnings) {
-          std::cerr << "phevsim: warning: orchestrator rejected StepDone(" << d.k() << ") of " << it->first
-                    << ": it waits for step " << s.next_k << "\n";
+          std::cerr << "phevsim: warning: orchestrator rejected StepBatch(" << b.k_first() << ", " << n
+                    << " steps) of " << it->first << ": it waits for step " << s.next_k << ", granted up to "
+                    << s.granted << "\n";
         }
         continue;
       }
-      ++s.next_k;
-      if (s.next_k < s.job->steps) send_tick(it->first, s.next_k, *s.job);
+      const uint64_t before = s.next_k;
+      s.next_k += n;
+      extend_grant(it->first, s);
       if (options_.progress && options_.progress_every > 0 && s.job == first_ &&
-          s.next_k % options_.progress_every == 0) {
+          before / options_.progress_every != s.next_k / options_.progress_every) {
         options_.progress(s.next_k);
       }
     }
-    return !steps_.empty();
+    return !batches_.empty();
   }
 
   size_t handle_summaries() {
@@ -287,8 +301,8 @@ class Orchestrator {
       for (int r = 0; r < kRoles; ++r) {
         if (!s.ready[r]) missing += std::string(missing.empty() ? "" : ", ") + kRoleNames[r];
       }
-      if (s.ready[0] && s.ready[1] && s.ready[2] && tick_.matched_with(node_.peer("plant")) < 1)
-        missing = "plant (tick reader)";
+      if (s.ready[0] && s.ready[1] && s.ready[2] && grant_.matched_with(node_.peer("plant")) < 1)
+        missing = "plant (time grant reader)";
     }
     return Error(ErrorCode::kRuntime,
                  "no READY from " + missing + " within " + std::to_string(options_.ready_timeout_ms) +
@@ -313,15 +327,15 @@ class Orchestrator {
   LossWatch watch_;  // before node_: the participant calls it from its first moment
   Node node_;
   services::Writer<dds::ScenarioControl>& control_;
-  services::Writer<dds::Tick>& tick_;
-  services::Reader<dds::StepDone>& done_;
+  services::Writer<dds::TimeGrant>& grant_;
+  services::Reader<dds::StepBatch>& batch_;
   services::Reader<dds::ServiceStatus>& status_;
   services::Reader<dds::ScenarioSummary>& summary_;
   std::map<std::string, JobState> states_;
-  std::vector<dds::StepDone> steps_;
+  std::vector<dds::StepBatch> batches_;
   std::vector<dds::ServiceStatus> statuses_;
   std::vector<dds::ScenarioSummary> summaries_;
-  dds::Tick tick_out_;
+  dds::TimeGrant grant_out_;
 };
 
 }  // namespace
@@ -349,6 +363,7 @@ results::RunSummary run_scenario_dds(const RunRequest& request, const LoadedScen
   job.output_dir = absolute_normal_path(request.out_dir.empty() ? scenario.spec.output().directory() : request.out_dir);
   job.steps = scenario.sampled.steps;
   job.step_ns = scenario.sampled.step_ns;
+  job.window_steps = scenario.spec.dds_window_steps();
 
   if (!request.quiet) {
     std::fprintf(stderr, "phevsim run: scenario %s on DDS domain %d, partition %s: watch it with `%s`\n",

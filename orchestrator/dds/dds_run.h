@@ -1,5 +1,6 @@
-// The orchestrator over DDS: owns simulation time and steps every scenario in lock
-// step through the plant, controller and logger services (docs/dds-interface.md).
+// The orchestrator over DDS: owns simulation time and grants every scenario windows of
+// steps (time-advance grants), which plant and controller step in lock step between
+// them, reported to the logger and the orchestrator in batches (docs/dds-interface.md).
 #pragma once
 
 #include <cstdint>
@@ -38,6 +39,8 @@ struct DdsJob {
   bool write_files = true;
   uint64_t steps = 0;
   uint64_t step_ns = 0;
+  // Steps per time-advance grant and per step batch (the scenario's dds_window_steps).
+  uint32_t window_steps = config::ScenarioSpec::default_instance().dds_window_steps();
 };
 
 struct DdsRunOptions {
@@ -56,7 +59,7 @@ struct DdsRunOptions {
 };
 constexpr int kServiceCheckPeriod_ms = 50;
 
-// Runs the jobs side by side, each in lock step, and returns their summaries (from
+// Runs the jobs side by side, each in lock step between plant and controller, and returns their summaries (from
 // the logger) in the jobs' order. Throws Error(kRuntime) naming the service that
 // was lost, failed or timed out, Error(kIo) when the logger could not write.
 std::vector<results::RunSummary> run_over_dds(const std::vector<DdsJob>& jobs, const DdsRunOptions& options);

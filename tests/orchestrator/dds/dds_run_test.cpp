@@ -218,19 +218,19 @@ TEST(DdsRun, ForeignInvalidSamplesAreRejectedNotApplied) {
   const std::string group = "foreign-" + std::to_string(::getpid());
   StepWatch watch(group);
   auto& node = watch.node();
-  auto& ticks = node.reader<dds::TickPubSubType>(services::topic::kTick, services::TopicKind::kStep);
-  auto& tick_w = node.writer<dds::TickPubSubType>(services::topic::kTick, services::TopicKind::kStep);
+  auto& grants = node.reader<dds::TimeGrantPubSubType>(services::topic::kTimeGrant, services::TopicKind::kStep);
+  auto& grant_w = node.writer<dds::TimeGrantPubSubType>(services::topic::kTimeGrant, services::TopicKind::kStep);
   auto& command_w =
       node.writer<dds::ControlCommandPubSubType>(services::topic::kControlCommand, services::TopicKind::kStep);
   auto& measurement_w =
       node.writer<dds::VehicleMeasurementPubSubType>(services::topic::kVehicleMeasurement, services::TopicKind::kStep);
   Process run({PHEVSIM_BINARY, "run", scenario, "--quiet", "--group", group, "--out", b}, dds_env());
   ASSERT_TRUE(watch.wait_for_step(100, milliseconds(60000))) << "the run did not start: " << run.err();
-  std::vector<dds::Tick> seen;
-  ticks.drain(seen);
+  std::vector<dds::TimeGrant> seen;
+  grants.drain(seen);
   ASSERT_FALSE(seen.empty());
   const std::string id = seen.back().scenario_id().to_string();
-  const uint64_t k = seen.back().k() + 1;  // a step the plant reaches soon
+  const uint64_t k = seen.back().k_end();  // a step the plant reaches soon
   const double nan = std::numeric_limits<double>::quiet_NaN();
   auto command = [&](uint64_t step, uint8_t mode, double speed_radps, double torque_Nm) {
     dds::ControlCommand c;
@@ -254,10 +254,11 @@ TEST(DdsRun, ForeignInvalidSamplesAreRejectedNotApplied) {
   m.k(k + 100000);
   m.speed_mps(10);
   measurement_w.write(m), ++injected;  // wrong step
-  dds::Tick t;
-  t.scenario_id(id);
-  t.k(k + 100000);
-  tick_w.write(t), ++injected;  // tick at the wrong step
+  dds::TimeGrant g;
+  g.scenario_id(id);
+  g.k_end(k + 100000);
+  g.steps_per_batch(1);
+  grant_w.write(g), ++injected;  // a grant beyond the scenario's end
   ASSERT_TRUE(run.wait(kRunTimeout)) << run.err();
   EXPECT_EQ(run.exit_status(), 0) << run.err();
   const std::string& err = run.err();
@@ -267,7 +268,7 @@ TEST(DdsRun, ForeignInvalidSamplesAreRejectedNotApplied) {
   for (const char* reason :
        {"engine_speed_radps = nan is not a finite number", "engine_torque_Nm = 10000000", "mode = 9 is not a mode",
         "speed_mps = nan is not a finite number", "wrong step, the plant waits", "wrong step, the controller expects",
-        "plant rejected Tick("}) {
+        "plant rejected TimeGrant("}) {
     EXPECT_THAT(err, HasSubstr(reason));
   }
   expect_same_files(a, b, "with foreign samples");
