@@ -30,8 +30,8 @@ struct HostedPlant {
   explicit HostedPlant(const std::string& path) : scenario(load_scenario(path)), sim(make_simulation(scenario)) {}
   LoadedScenario scenario;  // sim refers to it: never moved (held by unique_ptr)
   Simulation sim;
-  uint64_t next_k = 0;   // the step to integrate next
-  uint64_t k_end = 0;    // granted: steps < k_end may be integrated
+  uint64_t next_k = 0;  // the step to integrate next
+  uint64_t k_end = 0;   // granted: steps < k_end may be integrated
   uint32_t batch_steps = 1;
   bool ready = false;
   bool measured = false;  // Measurement(next_k) published

@@ -259,9 +259,8 @@ class Orchestrator {
       const uint64_t n = b.steps().size();
       if (!s.started || b.k_first() != s.next_k || n == 0 || s.next_k + n > s.granted) {
         if (++s.reject_warnings <= kMaxRejectWarnings) {
-          std::cerr << "phevsim: warning: orchestrator rejected StepBatch(" << b.k_first() << ", " << n
-                    << " steps) of " << it->first << ": it waits for step " << s.next_k << ", granted up to "
-                    << s.granted << "\n";
+          std::cerr << "phevsim: warning: orchestrator rejected StepBatch(" << b.k_first() << ", " << n << " steps) of "
+                    << it->first << ": it waits for step " << s.next_k << ", granted up to " << s.granted << "\n";
         }
         continue;
       }

@@ -39,13 +39,14 @@ controller { name: "cdcs" }
 EOF
 done
 
-# Wall time in seconds of one `phevsim run` (files written, as a user runs it).
+# Wall time in seconds of one `phevsim run` (files written, as a user runs it);
+# nothing when the run failed (e.g. its services not READY in time on a busy machine).
 wall() {
   local bin=$1 n=$2
   shift 2
   local t0 t1
   t0=$(date +%s.%N)
-  "$bin" run "$work/wltc_x$n.pbtxt" --quiet --out "$work/out" "$@" >/dev/null
+  "$bin" run "$work/wltc_x$n.pbtxt" --quiet --out "$work/out" "$@" >/dev/null || return 0
   t1=$(date +%s.%N)
   echo "$t1 - $t0" | bc -l
 }
@@ -62,12 +63,15 @@ for ((r = 0; r < rounds; ++r)); do
       in_process) bin=$after extra=(--in-process) ;;
     esac
     for n in 1 3; do
-      times[$label.$n]+=" $(wall "$bin" "$n" "${extra[@]}")"
+      t=$(wall "$bin" "$n" "${extra[@]}")
+      echo "round $((r + 1)): $label WLTC x$n: ${t:-failed} s" >&2
+      times[$label.$n]+=" $t"
     done
   done
   "$bench" --benchmark_filter='BM_DdsBare(TickTwoPeers|PingPong)' --benchmark_format=csv 2>/dev/null |
     awk -F, '/BM_DdsBare/ { for (i = 1; i <= NF; ++i) if ($i ~ /^[0-9.e+]+$/) v = $i; gsub(/"/, "", $1); print $1, v }' \
       >>"$work/bare.txt"
+  sed -n "$((2 * r + 1)),\$p" "$work/bare.txt" | sed "s/^/round $((r + 1)): /" >&2
 done
 
 echo "one scenario, steps/s = $steps_apart / (wall(WLTC x3) - wall(WLTC x1)), best of $rounds rounds, same run:"

@@ -15,6 +15,7 @@
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/shared_mem/SharedMemTransportDescriptor.h>
 #include <fastrtps/utils/IPLocator.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <condition_variable>
@@ -41,7 +42,6 @@
 #include <sstream>
 #include <stdexcept>
 #include <string>
-#include <unistd.h>
 #include <vector>
 
 #include "phevsim_ddsPubSubTypes.h"
@@ -57,9 +57,9 @@ constexpr const char* kMeasurementTopic = "phevsim/vehicle_measurement";
 constexpr const char* kAftertreatmentTopic = "phevsim/aftertreatment";
 constexpr const char* kCommandTopic = "phevsim/control_command";
 constexpr uint32_t kInitialPeersRange = 32;
-constexpr int32_t kMaxInstances = 1024;     // scenarios per topic, as phevsim's writers
-constexpr int32_t kStepDepth = 8;           // keep last, the step topics
-constexpr int32_t kStateDepth = 8;          // keep last, control and status
+constexpr int32_t kMaxInstances = 1024;         // scenarios per topic, as phevsim's writers
+constexpr int32_t kStepDepth = 8;               // keep last, the step topics
+constexpr int32_t kStateDepth = 8;              // keep last, control and status
 constexpr int32_t kAftertreatmentDepth = 1024;  // keep all, per scenario
 constexpr std::chrono::milliseconds kPoll{100};
 
@@ -84,7 +84,8 @@ std::vector<RecordedCommand> read_commands(const std::string& path) {
   while (std::getline(in, line)) {
     std::istringstream words(line);
     std::string k, mode, speed, torque;
-    if (!(words >> k >> mode >> speed >> torque)) throw std::runtime_error(path + ": a line is not `k mode speed torque`");
+    if (!(words >> k >> mode >> speed >> torque))
+      throw std::runtime_error(path + ": a line is not `k mode speed torque`");
     if (std::stoull(k) != out.size()) throw std::runtime_error(path + ": steps out of order at " + k);
     RecordedCommand c;
     c.mode = static_cast<uint8_t>(std::stoul(mode));
@@ -209,18 +210,18 @@ int run(const Options& o) {
   Queue<phevsim::dds::VehicleMeasurement> measurements(wake);
   Queue<phevsim::dds::Aftertreatment> aftertreatment(wake);
   Matched command_matched(wake);
-  auto* control_reader = subscriber->create_datareader(
-      make_topic<phevsim::dds::ScenarioControlPubSubType>(participant, kControlTopic),
-      reader_qos(true, false, kStateDepth), &controls);
+  auto* control_reader =
+      subscriber->create_datareader(make_topic<phevsim::dds::ScenarioControlPubSubType>(participant, kControlTopic),
+                                    reader_qos(true, false, kStateDepth), &controls);
   auto* measurement_reader = subscriber->create_datareader(
       make_topic<phevsim::dds::VehicleMeasurementPubSubType>(participant, kMeasurementTopic),
       reader_qos(false, false, kStepDepth), &measurements);
   auto* aftertreatment_reader = subscriber->create_datareader(
       make_topic<phevsim::dds::AftertreatmentPubSubType>(participant, kAftertreatmentTopic),
       reader_qos(false, true, kAftertreatmentDepth), &aftertreatment);
-  auto* command_writer = publisher->create_datawriter(
-      make_topic<phevsim::dds::ControlCommandPubSubType>(participant, kCommandTopic), writer_qos(false, kStepDepth),
-      &command_matched);
+  auto* command_writer =
+      publisher->create_datawriter(make_topic<phevsim::dds::ControlCommandPubSubType>(participant, kCommandTopic),
+                                   writer_qos(false, kStepDepth), &command_matched);
   auto* status_writer = publisher->create_datawriter(
       make_topic<phevsim::dds::ServiceStatusPubSubType>(participant, kStatusTopic), writer_qos(true, kStateDepth));
   if (control_reader == nullptr || measurement_reader == nullptr || aftertreatment_reader == nullptr ||

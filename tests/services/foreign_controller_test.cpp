@@ -67,10 +67,10 @@ TEST(ForeignController, TakesTheControllersPlaceAndTheRunEqualsTheInProcessOne) 
   TempDir dir;
   // ECMS reads the catalyst temperature (its warm-up hold): the plant's Aftertreatment
   // sample matters to the commands recorded, not to the foreign controller.
-  const std::string scenario = dir.write(
-      "udds_ecms.pbtxt", "name: \"udds_ecms\"\nvehicle_file: \"" +
-                             source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
-                             "\"\ncycle { library: \"udds\" }\ninitial_soc_pct: 30\ncontroller { name: \"ecms\" }\n");
+  const std::string scenario =
+      dir.write("udds_ecms.pbtxt",
+                "name: \"udds_ecms\"\nvehicle_file: \"" + source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
+                    "\"\ncycle { library: \"udds\" }\ninitial_soc_pct: 30\ncontroller { name: \"ecms\" }\n");
   const std::string in_process = dir.file("in_process"), over_dds = dir.file("dds");
   const auto reference = run_to_end({PHEVSIM_BINARY, "run", scenario, "--in-process", "--quiet", "--out", in_process});
   ASSERT_EQ(reference.status, 0) << reference.err;
