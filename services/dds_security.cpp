@@ -123,11 +123,12 @@ const std::vector<RolePermissions>& security_roles() {
   using namespace topic;  // the table below is all topic names
   static const std::vector<RolePermissions> roles = {
       {"orchestrator",
-       {kScenarioControl, kTick, kFarmTick, kLaneAssignment, kFarmProgress},
-       {kServiceStatus, kStepDone, kScenarioSummary, kWorkerStatus, kWorkerReport, kLoggerProgress}},
+       {kScenarioControl, kTick, kTimeGrant, kFarmTick, kLaneAssignment, kFarmProgress, kFileChunk},
+       {kServiceStatus, kStepDone, kStepBatch, kScenarioSummary, kWorkerStatus, kWorkerReport, kLoggerProgress,
+        kFileRequest}},
       {"plant",
-       {kServiceStatus, kVehicleMeasurement, kStepDone, kAftertreatment},
-       {kScenarioControl, kTick, kControlCommand}},
+       {kServiceStatus, kVehicleMeasurement, kStepDone, kAftertreatment, kStepBatch, kAftertreatmentBatch},
+       {kScenarioControl, kTick, kTimeGrant, kControlCommand}},
       {"controller",
        {kServiceStatus, kControlCommand, kControllerSignals},
        {kScenarioControl, kVehicleMeasurement, kAftertreatment}},
@@ -135,7 +136,9 @@ const std::vector<RolePermissions>& security_roles() {
        {kServiceStatus, kScenarioSummary, kMonitorSample, kLoggerProgress},
        {kScenarioControl, kStepDone, kControllerSignals, kAftertreatment, kLaneAssignment, kStepBatch,
         kAftertreatmentBatch}},
-      {"worker", {kWorkerStatus, kWorkerReport, kStepBatch, kAftertreatmentBatch}, {kLaneAssignment, kFarmTick}},
+      {"worker",
+       {kWorkerStatus, kWorkerReport, kStepBatch, kAftertreatmentBatch, kFileRequest},
+       {kLaneAssignment, kFarmTick, kFileChunk}},
       {"monitor", {}, {kMonitorSample, kFarmProgress, kScenarioControl, kScenarioSummary}},
       {"dashboard", {}, {kMonitorSample, kFarmProgress, kScenarioControl, kScenarioSummary}},
   };
