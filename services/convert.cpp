@@ -291,6 +291,21 @@ std::string check_step_done(const dds::StepDone& s) {
   return "";
 }
 
+void to_dds(const std::string& id, uint64_t k, const results::RunSummary* result, const std::string& detail,
+            const std::string& output_dir, dds::ScenarioSummary& out) {
+  out = dds::ScenarioSummary();
+  out.scenario_id(id);
+  out.k(k);
+  out.ok(result != nullptr);
+  out.output_dir(output_dir);
+  out.detail(detail.substr(0, dds::kDetailMaxLength));
+  if (result != nullptr) {
+    std::string bytes;
+    result->SerializeToString(&bytes);
+    out.summary_protobuf().assign(bytes.begin(), bytes.end());
+  }
+}
+
 config::ScenarioSpec scenario_of(const dds::LaneAssignment& a) {
   config::ScenarioSpec spec;
   const auto& bytes = a.scenario_protobuf();

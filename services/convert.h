@@ -9,6 +9,7 @@
 #include "controller/energy_manager.h"
 #include "phevsim_dds.h"
 #include "plant/vehicle.h"
+#include "results.pb.h"
 #include "scenario.pb.h"
 
 namespace phevsim::services {
@@ -51,6 +52,11 @@ std::string check_aftertreatment(const dds::Aftertreatment& a);
 // The scenario of a farm assignment, validated on receipt like any scenario file
 // (every file field absolute). Throws Error(kInput / kConfig).
 config::ScenarioSpec scenario_of(const dds::LaneAssignment& a);
+
+// A scenario's acknowledgement (the logger's, or a --log-lanes worker's): `result` when
+// its files are written (in `output_dir`, "" when none), else null and `detail` says why.
+void to_dds(const std::string& id, uint64_t k, const results::RunSummary* result, const std::string& detail,
+            const std::string& output_dir, dds::ScenarioSummary& out);
 
 // The scenario id of a sample as a std::string.
 template <typename Sample>

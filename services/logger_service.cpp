@@ -447,17 +447,7 @@ class LoggerService {
   // The acknowledgement: `result` when the files are written, else why not.
   void publish_summary(const std::string& id, uint64_t k, const results::RunSummary* result, const std::string& detail,
                        const std::string& output_dir = "") {
-    summary_out_ = dds::ScenarioSummary();
-    summary_out_.scenario_id(id);
-    summary_out_.k(k);
-    summary_out_.ok(result != nullptr);
-    summary_out_.output_dir(output_dir);
-    summary_out_.detail(detail.substr(0, dds::kDetailMaxLength));
-    if (result != nullptr) {
-      std::string bytes;
-      result->SerializeToString(&bytes);
-      summary_out_.summary_protobuf().assign(bytes.begin(), bytes.end());
-    }
+    to_dds(id, k, result, detail, output_dir, summary_out_);
     if (!summary_.write(summary_out_)) spdlog::error("{}: cannot publish the summary", id);
     forget_instance(monitor_, id);  // its last sample is out: the instance is freed
     published_.push_back(id);

@@ -8,7 +8,11 @@
 // StepBatch per lane, then one WorkerReport. Lanes that finished or failed are freed
 // after the report. It serves any number of farms, one after another or at once, each
 // told apart by its participant (its own tick numbers, its own logger); the lanes of
-// a farm that leaves are dropped.
+// a farm that leaves are dropped. With --log-lanes (the local workers `phevsim farm`
+// starts) it is its lanes' logger too: each lane feeds the same SummaryBuilder and
+// TraceWriter as `phevsim run --in-process`, writes its files with the same
+// write_run_output() once its last step is done and publishes its ScenarioSummary;
+// step batches then go out only while some reader (a watcher) is matched.
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
@@ -23,9 +27,13 @@
 
 #include "orchestrator/core/command_line.h"
 #include "orchestrator/core/config_loader.h"
+#include "orchestrator/core/run_output.h"
 #include "orchestrator/core/runner.h"
+#include "orchestrator/core/summary.h"
+#include "orchestrator/core/trace_writer.h"
 #include "phevsim_ddsPubSubTypes.h"
 #include "plant/common/error.h"
+#include "plant/common/units.h"
 #include "scenario.pb.h"
 #include "services/convert.h"
 #include "services/service_common.h"
@@ -42,14 +50,18 @@ struct WorkerOptions {
   ServiceOptions service;
   std::string name;  // default: host-pid
   uint32_t lanes = kDefaultLanes;
+  bool log_lanes = false;  // the worker writes its lanes' files and summaries (no logger)
 };
 
 std::string worker_usage() {
-  return "usage: phevsim worker [--lanes N] [--name NAME] [--domain N] [--group NAME] [--verbose]\n"
+  return "usage: phevsim worker [--lanes N] [--name NAME] [--log-lanes] [--domain N] [--group NAME] [--verbose]\n"
          "\n"
          "Hosts the plant and the energy manager of up to N farm scenarios at once\n"
          "(default 32, at most 256) and runs them as `phevsim farm` ticks them. Announces\n"
          "itself on DDS as NAME (default HOST-PID, at most 63 characters).\n"
+         "With --log-lanes it is also the logger of its lanes: it writes each scenario's\n"
+         "files (on this host) and publishes its summary; `phevsim farm` starts its local\n"
+         "workers so, and no logger.\n"
          "\n" +
          service_usage();
 }
@@ -65,6 +77,7 @@ bool parse_worker_args(const std::vector<std::string>& args, WorkerOptions* out)
   CLI::App app;
   app.add_option("--lanes", out->lanes)->check(whole_number_in(1, dds::kLanesPerWorkerMax));
   app.add_option("--name", out->name);
+  app.add_flag("--log-lanes", out->log_lanes);
   add_service_options(app, &out->service, &domain);
   if (!parse_command_line(app, args, "worker", worker_usage())) return false;
   apply_service_options(domain, "worker", &out->service);
@@ -79,13 +92,23 @@ bool parse_worker_args(const std::vector<std::string>& args, WorkerOptions* out)
 using FarmId = eprosima::fastrtps::rtps::GuidPrefix_t;  // the farm's participant
 
 struct Lane {
-  Lane(const dds::LaneAssignment& a, const FarmId& from)
+  Lane(const dds::LaneAssignment& a, const FarmId& from, bool log_lane)
       : id(id_of(a)),
         attempt(a.attempt()),
         farm(from),
         scenario(load_scenario_spec(scenario_of(a), "scenario " + id)),
-        sim(make_simulation(scenario)) {
-    begin(sim, {});
+        sim(make_simulation(scenario)),
+        logged(log_lane),
+        write_files(log_lane && a.write_files()),
+        trace_on(write_files && scenario.spec.output().write_trace()),
+        output_dir(a.output_dir().to_string()),
+        summary(scenario.spec.name(), scenario.sampled.name, scenario.spec.controller().name(),
+                static_cast<double>(scenario.sampled.step_ns) * units::kSecondsPerNanosecond),
+        trace(scenario.sampled.step_ns, scenario.spec.output().trace_every_n_steps(),
+              trace_on ? scenario.sampled.steps : 0, scenario.spec.output().controller_signals()) {
+    if (logged) observers.push_back(&summary);
+    if (trace_on) observers.push_back(&trace);
+    begin(sim, observers);
   }
   std::string id;
   uint32_t attempt;
@@ -93,6 +116,14 @@ struct Lane {
   LoadedScenario scenario;  // sim refers to it: never moved (held by unique_ptr)
   Simulation sim;
   uint64_t k = 0;  // steps done
+  // --log-lanes: the lane's own observers, as run_in_process has them.
+  bool logged;
+  bool write_files;
+  bool trace_on;
+  std::string output_dir;
+  SummaryBuilder summary;
+  TraceWriter trace;
+  std::vector<StepObserver*> observers;
 };
 
 // What the worker knows of one farm it serves: each farm numbers its own ticks.
@@ -153,7 +184,8 @@ struct WorkerNode {
         report(node.writer<dds::WorkerReportPubSubType>(topic::kWorkerReport, TopicKind::kStep)),
         batch(node.writer<dds::StepBatchPubSubType>(topic::kStepBatch, TopicKind::kBatch)),
         aftertreatment_batch(
-            node.writer<dds::AftertreatmentBatchPubSubType>(topic::kAftertreatmentBatch, TopicKind::kBatch)) {}
+            node.writer<dds::AftertreatmentBatchPubSubType>(topic::kAftertreatmentBatch, TopicKind::kBatch)),
+        summary(node.writer<dds::ScenarioSummaryPubSubType>(topic::kScenarioSummary, TopicKind::kState)) {}
   Node node;
   Writer<dds::WorkerStatus>& status;
   Reader<dds::LaneAssignment>& assignments;
@@ -161,6 +193,7 @@ struct WorkerNode {
   Writer<dds::WorkerReport>& report;
   Writer<dds::StepBatch>& batch;
   Writer<dds::AftertreatmentBatch>& aftertreatment_batch;
+  Writer<dds::ScenarioSummary>& summary;  // --log-lanes
 };
 
 class WorkerService {
@@ -269,7 +302,7 @@ class WorkerService {
         continue;
       }
       try {
-        lanes_[id] = std::make_unique<Lane>(a, farm);
+        lanes_[id] = std::make_unique<Lane>(a, farm, options_.log_lanes);
         link(farm);
         spdlog::info("lane {} attempt {} ({} steps)", id, a.attempt(), lanes_[id]->scenario.sampled.steps);
       } catch (const std::exception& e) {
@@ -293,6 +326,11 @@ class WorkerService {
 
   void publish_failure(const std::string& id, uint32_t attempt, uint64_t k, const std::string& detail) {
     spdlog::warn("{}: {}", id, detail);
+    if (options_.log_lanes) {
+      batch_out_.detail(detail.substr(0, dds::kDetailMaxLength));
+      publish_summary(id, k, nullptr, detail, "");
+      return;
+    }
     batch_out_.scenario_id(id);
     batch_out_.attempt(attempt);
     batch_out_.k_first(k);
@@ -322,8 +360,8 @@ class WorkerService {
     }
     for (auto& [farm, f] : farms_) {
       // Steps are published to a volatile topic: only once the farm's logger reads it.
-      if (!f.has_pending_tick || dds_->batch.matched_with(f.logger) < 1 ||
-          dds_->aftertreatment_batch.matched_with(f.logger) < 1) {
+      if (!f.has_pending_tick || (!options_.log_lanes && (dds_->batch.matched_with(f.logger) < 1 ||
+                                                          dds_->aftertreatment_batch.matched_with(f.logger) < 1))) {
         continue;
       }
       f.has_pending_tick = false;
@@ -367,6 +405,7 @@ class WorkerService {
       if (lanes_.count(finished_.front()) == 0) {
         forget_instance(dds_->batch, finished_.front());
         forget_instance(dds_->aftertreatment_batch, finished_.front());
+        if (options_.log_lanes) forget_instance(dds_->summary, finished_.front());
       }
       finished_.pop_front();
     }
@@ -388,30 +427,55 @@ class WorkerService {
     aftertreatment_out_.k_first(lane.k);
     auto& samples = aftertreatment_out_.samples();
     samples.clear();
+    // A lane this worker logs publishes its steps only for watchers (a matched reader).
+    const bool publish = !lane.logged || dds_->batch.matched() > 0;
     std::string failure;
     try {
       for (uint32_t i = 0; i < steps && lane.k < total; ++i) {
         const uint64_t k = lane.k;
         Command c;
-        const StepRecord r = step(lane.sim, lane.scenario.sampled, k, {}, &c);
-        out.emplace_back();
-        to_dds(k, (k + 1) * step_ns, c, r, lane.sim.state.battery, out.back());
-        samples.emplace_back();
-        to_dds(k + 1, r.catalyst_temperature_C, &r, samples.back());
+        const StepRecord r = step(lane.sim, lane.scenario.sampled, k, lane.observers, &c);
+        if (publish) {
+          out.emplace_back();
+          to_dds(k, (k + 1) * step_ns, c, r, lane.sim.state.battery, out.back());
+          samples.emplace_back();
+          to_dds(k + 1, r.catalyst_temperature_C, &r, samples.back());
+        }
         ++lane.k;
       }
     } catch (const std::exception& e) {
       failure = "step " + std::to_string(lane.k) + ": " + e.what();
     }
-    if (!out.empty() && (!dds_->batch.write(batch_out_) || !dds_->aftertreatment_batch.write(aftertreatment_out_))) {
+    if (!out.empty() && (!dds_->batch.write(batch_out_) || !dds_->aftertreatment_batch.write(aftertreatment_out_)) &&
+        !lane.logged) {
       failure = "cannot publish the steps (the logger is gone?)";
     }
+    if (failure.empty() && lane.logged && lane.k >= total) failure = finish_log(lane);
     if (!failure.empty()) {
       publish_failure(lane.id, lane.attempt, lane.k, failure);
       report->detail(batch_out_.detail());
       return dds::LANE_FAILED;
     }
     return lane.k >= total ? dds::LANE_FINISHED : dds::LANE_RUNNING;
+  }
+
+  // --log-lanes, after a lane's last step: its files, then its summary (the farm's
+  // acknowledgement that they are written), as `phevsim logger` does. "" or why not.
+  std::string finish_log(Lane& lane) {
+    try {
+      const results::RunSummary result = lane.summary.finish(lane.sim.params, lane.sim.state);
+      if (lane.write_files) write_run_output(lane.output_dir, lane.trace_on ? &lane.trace : nullptr, result);
+      publish_summary(lane.id, lane.k, &result, "", lane.write_files ? lane.output_dir : "");
+      return "";
+    } catch (const std::exception& e) {
+      return std::string("logger: ") + e.what();
+    }
+  }
+
+  void publish_summary(const std::string& id, uint64_t k, const results::RunSummary* result, const std::string& detail,
+                       const std::string& output_dir) {
+    to_dds(id, k, result, detail, output_dir, summary_out_);
+    if (!dds_->summary.write(summary_out_)) spdlog::error("{}: cannot publish the summary", id);
   }
 
   WorkerOptions options_;
@@ -427,6 +491,7 @@ class WorkerService {
   std::deque<std::string> finished_;  // scenario ids whose batch instance is still registered
   dds::StepBatch batch_out_;
   dds::AftertreatmentBatch aftertreatment_out_;
+  dds::ScenarioSummary summary_out_;
 };
 
 }  // namespace

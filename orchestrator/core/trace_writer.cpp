@@ -1,9 +1,9 @@
 #include "orchestrator/core/trace_writer.h"
 
 #include <charconv>
-#include <cinttypes>
 #include <cmath>
-#include <cstdio>
+#include <cstdlib>
+#include <cstring>
 
 #include "plant/common/units.h"
 
@@ -37,19 +37,117 @@ TraceWriter::TraceWriter(uint64_t step_ns, uint64_t every_n_steps, uint64_t expe
 }
 
 namespace {
-// Appends `v` as printf's "%.<precision>g" would (std::to_chars with a precision is
-// specified as printf in the C locale), without printf's parsing: the trace of a farm
-// is millions of rows.
-void append_g(std::string& out, double v, int precision) {
+void append_u(std::string& out, uint64_t v) {
+  char buffer[24];
+  const auto r = std::to_chars(buffer, buffer + sizeof buffer, v);
+  out.append(buffer, static_cast<size_t>(r.ptr - buffer));
+}
+
+// Powers of ten that a double holds exactly (10^22 is the last).
+constexpr int kExactPowersOfTen = 23;
+constexpr double kPowerOfTen[kExactPowersOfTen] = {1e0,  1e1,  1e2,  1e3,  1e4,  1e5,  1e6,  1e7,
+                                                   1e8,  1e9,  1e10, 1e11, 1e12, 1e13, 1e14, 1e15,
+                                                   1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
+constexpr uint64_t kIntegerPowerOfTen[] = {1, 10, 100, 1000, 10000, 100000, 1000000, 10000000, 100000000, 1000000000};
+constexpr int kFastPrecisionMax = 9;
+constexpr uint64_t kDecimalBase = 10;
+// |scaled - exact| <= 2^-53 * 10^9 < 1.2e-7 (one rounding of a product by an exact
+// power of ten below 10^9): farther than this from .5, the rounding is the exact one's.
+constexpr double kTieMargin = 1e-6;
+constexpr int kExponentTries = 3;
+constexpr int kFixedExponentMin = -4;  // printf's %g: fixed notation for -4 <= exponent < precision
+constexpr int kBitsOfExponent = 52;
+constexpr int kExponentBias = 1023;
+constexpr int kExponentMask = 0x7ff;
+// floor(log10(2)) as a fixed-point fraction: (e * kLog10Of2Times2To18) >> 18.
+constexpr int kLog10Of2Times2To18 = 78913;
+constexpr int kLog10Shift = 18;
+
+// std::to_chars with a precision is specified as printf in the C locale.
+void append_general_slow(std::string& out, double v, int precision) {
   char buffer[40];
   const auto r = std::to_chars(buffer, buffer + sizeof buffer, v, std::chars_format::general, precision);
   out.append(buffer, static_cast<size_t>(r.ptr - buffer));
   out += ',';
 }
-void append_u(std::string& out, uint64_t v) {
-  char buffer[24];
-  const auto r = std::to_chars(buffer, buffer + sizeof buffer, v);
-  out.append(buffer, static_cast<size_t>(r.ptr - buffer));
+}  // namespace
+
+void append_general(std::string& out, double v, int precision) {
+  if (precision < 1 || precision > kFastPrecisionMax || !std::isfinite(v))
+    return append_general_slow(out, v, precision);
+  if (v == 0) {
+    out += std::signbit(v) ? "-0," : "0,";
+    return;
+  }
+  const double a = std::fabs(v);
+  uint64_t bits;
+  std::memcpy(&bits, &a, sizeof bits);
+  const int binary_exponent = static_cast<int>((bits >> kBitsOfExponent) & kExponentMask) - kExponentBias;
+  // a in [2^e, 2^(e+1)): floor(e * log10 2) is the decimal exponent or one below it.
+  int exponent = (binary_exponent * kLog10Of2Times2To18) >> kLog10Shift;
+  const uint64_t low = kIntegerPowerOfTen[precision - 1], high = kIntegerPowerOfTen[precision];
+  uint64_t digits = 0;
+  bool found = false;
+  for (int i = 0; i < kExponentTries && !found; ++i) {
+    const int scale = precision - 1 - exponent;
+    if (scale <= -kExactPowersOfTen || scale >= kExactPowersOfTen) return append_general_slow(out, v, precision);
+    const double scaled = scale >= 0 ? a * kPowerOfTen[scale] : a / kPowerOfTen[-scale];
+    const double whole = std::floor(scaled);
+    if (std::fabs(scaled - whole - 0.5) < kTieMargin) return append_general_slow(out, v, precision);
+    digits = static_cast<uint64_t>(whole) + (scaled - whole > 0.5 ? 1 : 0);
+    if (digits >= high) {
+      ++exponent;
+    } else if (digits < low) {
+      --exponent;
+    } else {
+      found = true;
+    }
+  }
+  if (!found) return append_general_slow(out, v, precision);
+  char text[kFastPrecisionMax];
+  for (int i = precision - 1; i >= 0; --i) {
+    text[i] = static_cast<char>('0' + digits % kDecimalBase);
+    digits /= kDecimalBase;
+  }
+  int significant = precision;  // printf's %g drops trailing zeros
+  while (significant > 1 && text[significant - 1] == '0') --significant;
+  if (v < 0) out += '-';
+  if (exponent < kFixedExponentMin || exponent >= precision) {
+    out += text[0];
+    if (significant > 1) {
+      out += '.';
+      out.append(text + 1, static_cast<size_t>(significant - 1));
+    }
+    out += 'e';
+    out += exponent < 0 ? '-' : '+';
+    const int e = std::abs(exponent);
+    if (static_cast<uint64_t>(e) < kDecimalBase) out += '0';  // at least two digits
+    append_u(out, static_cast<uint64_t>(e));
+  } else if (exponent >= 0) {
+    const int integer_digits = exponent + 1;
+    out.append(text, static_cast<size_t>(integer_digits));
+    if (significant > integer_digits) {
+      out += '.';
+      out.append(text + integer_digits, static_cast<size_t>(significant - integer_digits));
+    }
+  } else {
+    out += "0.";
+    out.append(static_cast<size_t>(-exponent - 1), '0');
+    out.append(text, static_cast<size_t>(significant));
+  }
+  out += ',';
+}
+
+namespace {
+// `v` < 10^9 as nine digits, zeros in front.
+void append_nine_digits(std::string& out, uint64_t v) {
+  constexpr int kDigits = 9;
+  char text[kDigits];
+  for (int i = kDigits - 1; i >= 0; --i) {
+    text[i] = static_cast<char>('0' + v % kDecimalBase);
+    v /= kDecimalBase;
+  }
+  out.append(text, kDigits);
 }
 
 // A signal as printf's %.6g, or an empty cell when the manager has none.
@@ -57,7 +155,7 @@ void append_signal(std::string& out, double v) {
   if (std::isnan(v)) {
     out += ',';
   } else {
-    append_g(out, v, 6);
+    append_general(out, v, 6);
   }
 }
 }  // namespace
@@ -70,35 +168,34 @@ void TraceWriter::on_step(const Measurement& m, const Command& c, const StepReco
   const uint64_t t_ns = k1 * step_ns_;
   // time_s as seconds '.' nine digits of nanoseconds (exact, never rounded).
   append_u(text_, t_ns / units::kWholeNanosecondsPerSecond);
-  char fraction[11];
-  std::snprintf(fraction, sizeof fraction, ".%09" PRIu64, t_ns % units::kWholeNanosecondsPerSecond);
-  text_ += fraction;
+  text_ += '.';
+  append_nine_digits(text_, t_ns % units::kWholeNanosecondsPerSecond);
   text_ += ',';
   append_u(text_, k1);
   text_ += ',';
-  append_g(text_, r.target_speed_mps * units::kKmhPerMps, 6);
-  append_g(text_, r.speed_mps * units::kKmhPerMps, 6);
-  append_g(text_, r.distance_m, 9);
-  append_g(text_, r.grade_frac * units::kPercentPerFraction, 4);
+  append_general(text_, r.target_speed_mps * units::kKmhPerMps, 6);
+  append_general(text_, r.speed_mps * units::kKmhPerMps, 6);
+  append_general(text_, r.distance_m, 9);
+  append_general(text_, r.grade_frac * units::kPercentPerFraction, 4);
   text_ += mode_name(r.mode);
   text_ += r.engine_on ? ",1," : ",0,";
   for (double v :
        {r.wheel_force_demand_N, r.wheel_force_N, r.friction_brake_N, r.engine_speed_radps * units::kRpmPerRadps,
         r.engine_torque_Nm, r.front_motor_torque_Nm, r.rear_motor_torque_Nm, r.generator_torque_Nm,
         r.battery.terminal_power_W * units::kKilowattsPerWatt, r.battery.current_A, r.battery.terminal_voltage_V}) {
-    append_g(text_, v, 6);
+    append_general(text_, v, 6);
   }
-  append_g(text_, r.soc_pct, 9);
-  append_g(text_, r.battery_temperature_C, 6);
-  append_g(text_, r.battery.heat_total_W, 6);
-  append_g(text_, r.fuel_g / dt_s, 6);
-  append_g(text_, cumulative_fuel_g_, 9);
+  append_general(text_, r.soc_pct, 9);
+  append_general(text_, r.battery_temperature_C, 6);
+  append_general(text_, r.battery.heat_total_W, 6);
+  append_general(text_, r.fuel_g / dt_s, 6);
+  append_general(text_, cumulative_fuel_g_, 9);
   for (double v : {r.co2_g / dt_s, r.hc_g / dt_s * units::kMilligramsPerGram, r.co_g / dt_s * units::kMilligramsPerGram,
                    r.nox_g / dt_s * units::kMilligramsPerGram})
-    append_g(text_, v, 6);
-  append_g(text_, r.catalyst_temperature_C, 6);
+    append_general(text_, v, 6);
+  append_general(text_, r.catalyst_temperature_C, 6);
   for (double v : {r.tailpipe_hc_g, r.tailpipe_co_g, r.tailpipe_nox_g})
-    append_g(text_, v / dt_s * units::kMilligramsPerGram, 6);
+    append_general(text_, v / dt_s * units::kMilligramsPerGram, 6);
   if (controller_signals_) {
     text_ += mode_name(c.mode);
     text_ += ',';

@@ -8,6 +8,13 @@
 
 namespace phevsim {
 
+// Appends `v` followed by ',' exactly as printf's "%.<precision>g" prints it in the C
+// locale (the trace's numbers): correctly rounded, round half to even on the exact
+// binary value. For precision 1..9 and most magnitudes it formats with integer
+// arithmetic (a few times cheaper than printf or std::to_chars with a precision); a
+// value within 1e-6 of a rounding tie, and any other case, goes through std::to_chars.
+void append_general(std::string& out, double v, int precision);
+
 class TraceWriter final : public StepObserver {
  public:
   // Keeps one row every `every_n_steps` steps; `expected_steps` sizes the buffer. With

@@ -235,16 +235,23 @@ FarmOutcome run_farm_request(const FarmRequest& request) {
             ? static_cast<uint32_t>(request.lanes)
             : std::min<uint32_t>(
                   kMaxLanes, static_cast<uint32_t>((jobs.size() + request.workers - 1) / std::max(request.workers, 1)));
-    std::vector<ChildSpec> children = {{"logger", {"logger", "--farm", tag}}};
+    // Local workers on a partition of this farm alone log their own lanes (they write
+    // here, where the results belong): no logger process, no step batches. Otherwise
+    // (--group, --workers 0: workers may be on other hosts) the farm's logger runs here.
+    o.workers_log = local && request.group.empty();
+    std::vector<ChildSpec> children;
+    if (!o.workers_log) children.push_back({"logger", {"logger", "--farm", tag}});
     std::set<std::string> local_workers;
     for (int w = 0; w < request.workers; ++w) {
       const std::string name = "farm" + std::to_string(::getpid()) + "-w" + std::to_string(w + 1);
-      children.push_back({name, {"worker", "--name", name, "--lanes", std::to_string(std::max<uint32_t>(lanes, 1))}});
+      std::vector<std::string> args = {"worker", "--name", name, "--lanes",
+                                       std::to_string(std::max<uint32_t>(lanes, 1))};
+      if (o.workers_log) args.push_back("--log-lanes");
+      children.push_back({name, args});
       local_workers.insert(name);
     }
-    // The logger always runs here, where the results are written.
     ServiceProcesses processes(o.domain_id, o.group, children);
-    o.logger_lost = [&] { return processes.lost("logger"); };
+    if (!o.workers_log) o.logger_lost = [&] { return processes.lost("logger"); };
     o.local_worker_lost = [&](const std::string& worker) {
       return local_workers.count(worker) ? processes.lost(worker) : std::string();
     };

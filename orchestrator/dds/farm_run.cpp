@@ -117,7 +117,7 @@ class FarmScheduler {
 
   void run() {
     start_ = Clock::now();
-    wait_for_logger();
+    if (!o_.workers_log) wait_for_logger();
     Clock::time_point last_progress = Clock::now();
     Clock::time_point idle_since = Clock::now();
     while (finals_ < jobs_.size()) {
@@ -128,7 +128,7 @@ class FarmScheduler {
         if (const std::string what = o_.logger_lost(); !what.empty())
           throw Error(ErrorCode::kRuntime, "the logger " + what);
       }
-      if (departures_.gone(logger_)) throw Error(ErrorCode::kRuntime, "the logger left the farm");
+      if (!o_.workers_log && departures_.gone(logger_)) throw Error(ErrorCode::kRuntime, "the logger left the farm");
       handle_status();
       handle_reports();
       handle_logged();
@@ -318,8 +318,10 @@ class FarmScheduler {
         t.k = std::min<uint64_t>(lane.k(), jobs_[job].steps);
         if (lane.state() == dds::LANE_RUNNING) continue;
         // Over on the worker: the logger's summary decides (a failure comes with one too).
+        // A worker that logs its lanes sent it before this report; till it is here,
+        // the scenario stays the worker's (lost with it, it runs again).
         t.state = JobState::kLogging;
-        w.jobs.erase(job);
+        if (!o_.workers_log) w.jobs.erase(job);
       }
     }
   }
@@ -340,6 +342,7 @@ class FarmScheduler {
   // A worker runs no lane more than kFarmLeadBatches ahead of the logger: then no
   // batch writer ever waits for the logger (services/dds_setup.h).
   bool ahead_of_logger(const WorkerTrack& w) const {
+    if (o_.workers_log) return false;  // each worker is its own logger
     const uint64_t lead = static_cast<uint64_t>(services::kFarmLeadBatches) * o_.steps_per_exchange;
     for (size_t job : w.jobs) {
       const JobTrack& t = track_[job];

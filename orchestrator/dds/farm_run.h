@@ -47,6 +47,10 @@ struct FarmRunOptions {
   // runs with `--farm TAG`; services::farm_role). Job ids end with ".TAG".
   std::string tag;
   bool write_files = true;
+  // The workers log their own lanes (`phevsim worker --log-lanes`, local workers): no
+  // logger; a worker's summary is the result, and a worker lost before a finished
+  // scenario's summary arrived runs it again.
+  bool workers_log = false;
   uint32_t steps_per_exchange = 100;
   size_t min_workers = 1;  // scheduling starts once this many workers are usable
   // For workers this process started: "" while `worker` runs, else how it ended.

@@ -2,11 +2,17 @@
 // Reported per simulated step; compare only figures taken in the same run.
 #include <benchmark/benchmark.h>
 
+#include <charconv>
+#include <cstdio>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "orchestrator/core/config_loader.h"
 #include "orchestrator/core/runner.h"
 #include "orchestrator/core/summary.h"
+#include "orchestrator/core/trace_writer.h"
+#include "plant/common/units.h"
 
 namespace phevsim {
 namespace {
@@ -47,6 +53,125 @@ void BM_WltcWithSummary(benchmark::State& state) {
   state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(s.sampled.steps));
 }
 BENCHMARK(BM_WltcWithSummary)->Unit(benchmark::kMillisecond);
+
+// With the summary and the trace, as `phevsim run --in-process` does (files aside): the
+// trace's cost per row is ns_per_step here minus BM_WltcWithSummary's.
+void BM_WltcWithTrace(benchmark::State& state) {
+  const LoadedScenario s = load_scenario(scenario("wltc_cdcs.pbtxt"));
+  Simulation sim = make_simulation(s);
+  const VehicleState initial = sim.state;
+  for (auto _ : state) {
+    sim.state = initial;
+    SummaryBuilder summary("b", "c", "cdcs", 0.1);
+    TraceWriter trace(s.sampled.step_ns, 1, s.sampled.steps);
+    run_steps(sim, s.sampled, {&summary, &trace});
+    benchmark::DoNotOptimize(summary.finish(sim.params, sim.state));
+    benchmark::DoNotOptimize(trace.csv().data());
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(s.sampled.steps));
+  state.counters["ns_per_step"] = benchmark::Counter(static_cast<double>(state.iterations() * s.sampled.steps),
+                                                     benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_WltcWithTrace)->Unit(benchmark::kMillisecond);
+
+// The steps of one WLTC (from 40 %, 5 degC: engine, cold catalyst), recorded once.
+struct RecordedSteps final : StepObserver {
+  void on_step(const Measurement& m, const Command& c, const StepRecord& r) override { steps.push_back({m, c, r}); }
+  struct Step {
+    Measurement m;
+    Command c;
+    StepRecord r;
+  };
+  std::vector<Step> steps;
+  uint64_t step_ns = 0;
+};
+constexpr double kRecordedInitialSoc_pct = 40;
+constexpr double kRecordedAmbient_C = 5;
+constexpr size_t kBytesPerNumberMax = 16;
+
+const RecordedSteps& wltc_steps() {
+  static const RecordedSteps recorded = [] {
+    LoadedScenario s = load_scenario(scenario("wltc_cdcs.pbtxt"));
+    s.spec.set_initial_soc_pct(kRecordedInitialSoc_pct);
+    s.spec.set_ambient_temperature_c(kRecordedAmbient_C);
+    Simulation sim = make_simulation(s);
+    RecordedSteps r;
+    r.step_ns = s.sampled.step_ns;
+    run_steps(sim, s.sampled, {&r});
+    return r;
+  }();
+  return recorded;
+}
+
+// The trace writer alone, per row (TraceWriter::on_step), signals columns included.
+void BM_TraceRow(benchmark::State& state) {
+  const RecordedSteps& recorded = wltc_steps();
+  for (auto _ : state) {
+    TraceWriter trace(recorded.step_ns, 1, recorded.steps.size(), true);
+    for (const auto& s : recorded.steps) trace.on_step(s.m, s.c, s.r);
+    benchmark::DoNotOptimize(trace.csv().data());
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(recorded.steps.size()));
+  state.counters["ns_per_row"] = benchmark::Counter(static_cast<double>(state.iterations() * recorded.steps.size()),
+                                                    benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK(BM_TraceRow)->Unit(benchmark::kMillisecond);
+
+// The numbers of the trace's rows (value, precision), for the formatters below.
+std::vector<std::pair<double, int>> wltc_numbers() {
+  std::vector<std::pair<double, int>> numbers;
+  for (const auto& s : wltc_steps().steps) {
+    const StepRecord& r = s.r;
+    for (double v :
+         {r.target_speed_mps * units::kKmhPerMps, r.speed_mps * units::kKmhPerMps, r.wheel_force_N,
+          r.engine_speed_radps * units::kRpmPerRadps, r.engine_torque_Nm, r.front_motor_torque_Nm,
+          r.battery.terminal_power_W * units::kKilowattsPerWatt, r.battery.current_A, r.battery.terminal_voltage_V,
+          r.battery_temperature_C, r.fuel_g, r.co2_g, r.hc_g, r.nox_g, r.catalyst_temperature_C, r.tailpipe_hc_g}) {
+      numbers.emplace_back(v, 6);
+    }
+    numbers.emplace_back(r.distance_m, 9);
+    numbers.emplace_back(r.soc_pct, 9);
+    numbers.emplace_back(r.grade_frac * units::kPercentPerFraction, 4);
+  }
+  return numbers;
+}
+
+// One number as "%.<p>g" three ways: the trace's formatter now (append_general), the
+// one it had before (std::to_chars with a precision), and printf.
+enum class Formatter { kAppendGeneral, kToCharsPrecision, kSnprintf };
+void BM_TraceNumber(benchmark::State& state, Formatter formatter) {
+  const auto numbers = wltc_numbers();
+  std::string out;
+  out.reserve(numbers.size() * kBytesPerNumberMax);
+  for (auto _ : state) {
+    out.clear();
+    for (const auto& [v, p] : numbers) {
+      char buffer[40];
+      switch (formatter) {
+        case Formatter::kAppendGeneral:
+          append_general(out, v, p);
+          break;
+        case Formatter::kToCharsPrecision: {
+          const auto r = std::to_chars(buffer, buffer + sizeof buffer, v, std::chars_format::general, p);
+          out.append(buffer, static_cast<size_t>(r.ptr - buffer));
+          out += ',';
+          break;
+        }
+        case Formatter::kSnprintf:
+          out.append(buffer, static_cast<size_t>(std::snprintf(buffer, sizeof buffer, "%.*g,", p, v)));
+          break;
+      }
+    }
+    benchmark::DoNotOptimize(out.data());
+  }
+  state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(numbers.size()));
+  state.counters["ns_per_number"] = benchmark::Counter(static_cast<double>(state.iterations() * numbers.size()),
+                                                       benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+}
+BENCHMARK_CAPTURE(BM_TraceNumber, append_general, Formatter::kAppendGeneral)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_TraceNumber, to_chars_precision_before, Formatter::kToCharsPrecision)
+    ->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_TraceNumber, snprintf, Formatter::kSnprintf)->Unit(benchmark::kMillisecond);
 
 }  // namespace
 }  // namespace phevsim

@@ -171,20 +171,29 @@ TEST(FarmPool, TheLocalWorkersAndLoggerOfAKilledFarmEndWithIt) {
       dir.write("slow.pbtxt", "name: \"slow\"\n" + base_block("constant_speed { speed_kmh: 50 duration_s: 500 }") +
                                   "sweep { field: \"initial_soc_pct\" range { from: 40 to: 75 step: 5 } }\n"
                                   "steps_per_exchange: 2\n");
-  Process farm({PHEVSIM_BINARY, "farm", slow, "--out", dir.file("out"), "--quiet", "--workers", "2", "--lanes", "1"},
-               dds_env());
-  ASSERT_TRUE(wait_for_rows(farm, dir.file("out") + "/slow.csv", 1)) << farm.err();
-  const std::vector<pid_t> children = farm.children();
-  ASSERT_EQ(children.size(), 3u) << "a logger and two workers";
-  ASSERT_EQ(::kill(farm.pid(), SIGKILL), 0);
-  ASSERT_TRUE(farm.wait(kFarmTimeout));
-  const auto deadline = std::chrono::steady_clock::now() + kOrphanDeadline;
-  for (pid_t c : children) {
-    while (process_running(c) && std::chrono::steady_clock::now() < deadline) {
-      std::this_thread::sleep_for(milliseconds(20));
+  // On a partition of its own the local workers log their lanes (two children); with
+  // --group the farm starts its logger as well (three).
+  const std::vector<std::pair<std::vector<std::string>, size_t>> setups = {
+      {{}, 2}, {{"--group", "killed-farm-" + std::to_string(::getpid())}, 3}};
+  for (const auto& [extra, expected_children] : setups) {
+    const std::string out = dir.file("out" + std::to_string(expected_children));
+    std::vector<std::string> command = {PHEVSIM_BINARY, "farm",      slow, "--out",   out,
+                                        "--quiet",      "--workers", "2",  "--lanes", "1"};
+    command.insert(command.end(), extra.begin(), extra.end());
+    Process farm(command, dds_env());
+    ASSERT_TRUE(wait_for_rows(farm, out + "/slow.csv", 1)) << farm.err();
+    const std::vector<pid_t> children = farm.children();
+    ASSERT_EQ(children.size(), expected_children) << "two workers, and a logger with --group";
+    ASSERT_EQ(::kill(farm.pid(), SIGKILL), 0);
+    ASSERT_TRUE(farm.wait(kFarmTimeout));
+    const auto deadline = std::chrono::steady_clock::now() + kOrphanDeadline;
+    for (pid_t c : children) {
+      while (process_running(c) && std::chrono::steady_clock::now() < deadline) {
+        std::this_thread::sleep_for(milliseconds(20));
+      }
+      EXPECT_FALSE(process_running(c)) << "child " << c << " of the killed farm is still alive";
+      if (process_exists(c)) ::kill(c, SIGKILL);
     }
-    EXPECT_FALSE(process_running(c)) << "child " << c << " of the killed farm is still alive";
-    if (process_exists(c)) ::kill(c, SIGKILL);
   }
 }
 
