@@ -306,6 +306,26 @@ void to_dds(const std::string& id, uint64_t k, const results::RunSummary* result
   }
 }
 
+void to_dds(const std::string& id, const std::string& group, uint64_t seq, uint64_t steps_done, uint64_t steps,
+            uint64_t time_ns, const StepRecord& r, double fuel_cumulative_g, double soc_forecast_pct,
+            dds::MonitorSample& out) {
+  out.scenario_id(id);
+  out.group(group);
+  out.seq(seq);
+  out.k(steps_done);
+  out.steps(steps);
+  out.time_ns(time_ns);
+  out.speed_mps(r.speed_mps);
+  out.target_speed_mps(r.target_speed_mps);
+  out.soc_pct(r.soc_pct);
+  out.mode(static_cast<uint8_t>(r.mode));
+  out.engine_on(r.engine_on);
+  out.fuel_cumulative_g(fuel_cumulative_g);
+  out.engine_power_W(r.engine_speed_radps * r.engine_torque_Nm);
+  out.battery_power_W(r.battery.terminal_power_W);
+  out.soc_forecast_pct(soc_forecast_pct);
+}
+
 config::ScenarioSpec scenario_of(const dds::LaneAssignment& a) {
   config::ScenarioSpec spec;
   const auto& bytes = a.scenario_protobuf();

@@ -58,6 +58,12 @@ config::ScenarioSpec scenario_of(const dds::LaneAssignment& a);
 void to_dds(const std::string& id, uint64_t k, const results::RunSummary* result, const std::string& detail,
             const std::string& output_dir, dds::ScenarioSummary& out);
 
+// A scenario's state for watchers once `steps_done` of its `steps` are done; `r` is
+// the last step's record (at `time_ns`).
+void to_dds(const std::string& id, const std::string& group, uint64_t seq, uint64_t steps_done, uint64_t steps,
+            uint64_t time_ns, const StepRecord& r, double fuel_cumulative_g, double soc_forecast_pct,
+            dds::MonitorSample& out);
+
 // The scenario id of a sample as a std::string.
 template <typename Sample>
 std::string id_of(const Sample& s) {

@@ -85,8 +85,7 @@ struct HostedLog {
   // For watchers (MonitorSample).
   double fuel_cumulative_g = 0;  // summed in step order, as trace.csv's column
   double soc_forecast_pct = std::numeric_limits<double>::quiet_NaN();
-  uint64_t monitor_seq = 0;
-  std::chrono::steady_clock::time_point last_sample;
+  MonitorPacer monitor;
 };
 
 class LoggerService {
@@ -233,33 +232,16 @@ class LoggerService {
     h.fuel_cumulative_g += r.fuel_g;
     ++h.next_k;
     const bool last = h.next_k == h.scenario.sampled.steps;
-    publish_sample(id, s, h, last);
+    publish_sample(id, s, r, h, last);
     return last;
   }
 
-  // The scenario's state for watchers, after its first and last step and at most
-  // kMonitorSampleRate_Hz times per second in between (wall time: watchers are people).
-  void publish_sample(const std::string& id, const dds::StepDone& s, HostedLog& h, bool last) {
-    const auto now = std::chrono::steady_clock::now();
-    const auto period = std::chrono::duration<double>(1.0 / kMonitorSampleRate_Hz);
-    if (h.monitor_seq > 0 && !last && now - h.last_sample < period) return;
-    h.last_sample = now;
-    sample_out_.scenario_id(id);
-    sample_out_.group(group_);
-    sample_out_.seq(++h.monitor_seq);
-    sample_out_.k(h.next_k);
-    sample_out_.steps(h.scenario.sampled.steps);
-    sample_out_.time_ns(s.time_ns());
-    sample_out_.speed_mps(s.speed_mps());
-    sample_out_.target_speed_mps(s.target_speed_mps());
-    sample_out_.soc_pct(s.soc_pct());
-    sample_out_.mode(s.mode());
-    sample_out_.engine_on(s.engine_on());
-    sample_out_.fuel_cumulative_g(h.fuel_cumulative_g);
-    sample_out_.engine_power_W(s.engine_speed_radps() * s.engine_torque_Nm());
-    sample_out_.battery_power_W(s.battery_terminal_power_W());
-    sample_out_.soc_forecast_pct(h.soc_forecast_pct);
-    monitor_.write(sample_out_);  // best effort: a watcher may miss it, nobody waits
+  // The scenario's state for watchers (best effort: a watcher may miss it, nobody waits).
+  void publish_sample(const std::string& id, const dds::StepDone& s, const StepRecord& r, HostedLog& h, bool last) {
+    if (!h.monitor.due(last)) return;
+    to_dds(id, group_, h.monitor.seq(), h.next_k, h.scenario.sampled.steps, s.time_ns(), r, h.fuel_cumulative_g,
+           h.soc_forecast_pct, sample_out_);
+    monitor_.write(sample_out_);
   }
 
   // Farm scenarios: a new attempt starts the scenario's log anew.

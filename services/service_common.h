@@ -50,6 +50,26 @@ constexpr int kPollPeriod_ms = 100;
 // Rejected samples reported per scenario (the rest are only counted).
 constexpr uint32_t kMaxRejectReports = 20;
 
+// When a scenario's MonitorSample is due: after its first and last step and at most
+// kMonitorSampleRate_Hz times per second in between (wall time: watchers are people).
+class MonitorPacer {
+ public:
+  // True when a sample is due now; then seq() is that sample's number.
+  bool due(bool last) {
+    const auto now = std::chrono::steady_clock::now();
+    const auto period = std::chrono::duration<double>(1.0 / kMonitorSampleRate_Hz);
+    if (seq_ > 0 && !last && now - last_ < period) return false;
+    last_ = now;
+    ++seq_;
+    return true;
+  }
+  uint64_t seq() const { return seq_; }
+
+ private:
+  uint64_t seq_ = 0;
+  std::chrono::steady_clock::time_point last_;
+};
+
 // Publishes ServiceStatus samples of one role and logs them.
 class StatusReporter {
  public:

@@ -124,6 +124,8 @@ struct Lane {
   SummaryBuilder summary;
   TraceWriter trace;
   std::vector<StepObserver*> observers;
+  MonitorPacer monitor;  // its MonitorSample for watchers, as the logger publishes it
+  double fuel_cumulative_g = 0;
 };
 
 // What the worker knows of one farm it serves: each farm numbers its own ticks.
@@ -185,7 +187,8 @@ struct WorkerNode {
         batch(node.writer<dds::StepBatchPubSubType>(topic::kStepBatch, TopicKind::kBatch)),
         aftertreatment_batch(
             node.writer<dds::AftertreatmentBatchPubSubType>(topic::kAftertreatmentBatch, TopicKind::kBatch)),
-        summary(node.writer<dds::ScenarioSummaryPubSubType>(topic::kScenarioSummary, TopicKind::kState)) {}
+        summary(node.writer<dds::ScenarioSummaryPubSubType>(topic::kScenarioSummary, TopicKind::kState)),
+        monitor(node.writer<dds::MonitorSamplePubSubType>(topic::kMonitorSample, TopicKind::kMonitor)) {}
   Node node;
   Writer<dds::WorkerStatus>& status;
   Reader<dds::LaneAssignment>& assignments;
@@ -194,6 +197,7 @@ struct WorkerNode {
   Writer<dds::StepBatch>& batch;
   Writer<dds::AftertreatmentBatch>& aftertreatment_batch;
   Writer<dds::ScenarioSummary>& summary;  // --log-lanes
+  Writer<dds::MonitorSample>& monitor;    // --log-lanes
 };
 
 class WorkerService {
@@ -431,10 +435,15 @@ class WorkerService {
     const bool publish = !lane.logged || dds_->batch.matched() > 0;
     std::string failure;
     try {
+      const uint64_t last_k = std::min<uint64_t>(lane.k + steps, total) - 1;  // of this tick
       for (uint32_t i = 0; i < steps && lane.k < total; ++i) {
         const uint64_t k = lane.k;
         Command c;
         const StepRecord r = step(lane.sim, lane.scenario.sampled, k, lane.observers, &c);
+        if (lane.logged) {
+          lane.fuel_cumulative_g += r.fuel_g;
+          if (k == last_k) publish_sample(lane, r, k + 1 == total);
+        }
         if (publish) {
           out.emplace_back();
           to_dds(k, (k + 1) * step_ns, c, r, lane.sim.state.battery, out.back());
@@ -457,6 +466,16 @@ class WorkerService {
       return dds::LANE_FAILED;
     }
     return lane.k >= total ? dds::LANE_FINISHED : dds::LANE_RUNNING;
+  }
+
+  // --log-lanes: the lane's state for watchers after the tick's last step k (best effort).
+  void publish_sample(Lane& lane, const StepRecord& r, bool last) {
+    if (!lane.monitor.due(last)) return;
+    const uint64_t k1 = lane.k + 1;
+    to_dds(lane.id, options_.service.group, lane.monitor.seq(), k1, lane.scenario.sampled.steps,
+           k1 * lane.scenario.sampled.step_ns, r, lane.fuel_cumulative_g, lane.sim.manager->signals().soc_forecast_pct,
+           sample_out_);
+    dds_->monitor.write(sample_out_);
   }
 
   // --log-lanes, after a lane's last step: its files, then its summary (the farm's
@@ -492,6 +511,7 @@ class WorkerService {
   dds::StepBatch batch_out_;
   dds::AftertreatmentBatch aftertreatment_out_;
   dds::ScenarioSummary summary_out_;
+  dds::MonitorSample sample_out_;
 };
 
 }  // namespace

@@ -1,5 +1,6 @@
 #include "orchestrator/core/trace_writer.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
@@ -50,7 +51,9 @@ constexpr double kPowerOfTen[kExactPowersOfTen] = {1e0,  1e1,  1e2,  1e3,  1e4, 
                                                    1e16, 1e17, 1e18, 1e19, 1e20, 1e21, 1e22};
 constexpr uint64_t kIntegerPowerOfTen[] = {1, 10, 100, 1000, 10000, 100000, 1000000, 10000000, 100000000, 1000000000};
 constexpr int kFastPrecisionMax = 9;
-constexpr uint64_t kDecimalBase = 10;
+constexpr uint32_t kDecimalBase = 10;
+// Sign, nine digits, point, "e-308", comma.
+constexpr int kCellMax = 24;
 // |scaled - exact| <= 2^-53 * 10^9 < 1.2e-7 (one rounding of a product by an exact
 // power of ten below 10^9): farther than this from .5, the rounding is the exact one's.
 constexpr double kTieMargin = 1e-6;
@@ -92,9 +95,11 @@ void append_general(std::string& out, double v, int precision) {
     const int scale = precision - 1 - exponent;
     if (scale <= -kExactPowersOfTen || scale >= kExactPowersOfTen) return append_general_slow(out, v, precision);
     const double scaled = scale >= 0 ? a * kPowerOfTen[scale] : a / kPowerOfTen[-scale];
-    const double whole = std::floor(scaled);
-    if (std::fabs(scaled - whole - 0.5) < kTieMargin) return append_general_slow(out, v, precision);
-    digits = static_cast<uint64_t>(whole) + (scaled - whole > 0.5 ? 1 : 0);
+    // scaled < 10^10: the conversion truncates, i.e. floors (and needs no libm call).
+    const uint64_t whole = static_cast<uint64_t>(scaled);
+    const double fraction = scaled - static_cast<double>(whole);
+    if (std::fabs(fraction - 0.5) < kTieMargin) return append_general_slow(out, v, precision);
+    digits = whole + (fraction > 0.5 ? 1 : 0);
     if (digits >= high) {
       ++exponent;
     } else if (digits < low) {
@@ -104,38 +109,45 @@ void append_general(std::string& out, double v, int precision) {
     }
   }
   if (!found) return append_general_slow(out, v, precision);
+  // Digits from the last: `digits` < 10^9 fits 32 bits (cheaper division).
   char text[kFastPrecisionMax];
+  uint32_t rest = static_cast<uint32_t>(digits);
   for (int i = precision - 1; i >= 0; --i) {
-    text[i] = static_cast<char>('0' + digits % kDecimalBase);
-    digits /= kDecimalBase;
+    text[i] = static_cast<char>('0' + rest % kDecimalBase);
+    rest /= kDecimalBase;
   }
   int significant = precision;  // printf's %g drops trailing zeros
   while (significant > 1 && text[significant - 1] == '0') --significant;
-  if (v < 0) out += '-';
+  // The cell is built in a buffer and appended once.
+  char cell[kCellMax];
+  char* p = cell;
+  if (v < 0) *p++ = '-';
   if (exponent < kFixedExponentMin || exponent >= precision) {
-    out += text[0];
+    *p++ = text[0];
     if (significant > 1) {
-      out += '.';
-      out.append(text + 1, static_cast<size_t>(significant - 1));
+      *p++ = '.';
+      p = std::copy(text + 1, text + significant, p);
     }
-    out += 'e';
-    out += exponent < 0 ? '-' : '+';
-    const int e = std::abs(exponent);
-    if (static_cast<uint64_t>(e) < kDecimalBase) out += '0';  // at least two digits
-    append_u(out, static_cast<uint64_t>(e));
+    *p++ = 'e';
+    *p++ = exponent < 0 ? '-' : '+';
+    const uint32_t e = static_cast<uint32_t>(std::abs(exponent));
+    if (e < kDecimalBase) *p++ = '0';  // at least two digits
+    p = std::to_chars(p, cell + kCellMax, e).ptr;
   } else if (exponent >= 0) {
     const int integer_digits = exponent + 1;
-    out.append(text, static_cast<size_t>(integer_digits));
+    p = std::copy(text, text + integer_digits, p);
     if (significant > integer_digits) {
-      out += '.';
-      out.append(text + integer_digits, static_cast<size_t>(significant - integer_digits));
+      *p++ = '.';
+      p = std::copy(text + integer_digits, text + significant, p);
     }
   } else {
-    out += "0.";
-    out.append(static_cast<size_t>(-exponent - 1), '0');
-    out.append(text, static_cast<size_t>(significant));
+    *p++ = '0';
+    *p++ = '.';
+    p = std::fill_n(p, -exponent - 1, '0');
+    p = std::copy(text, text + significant, p);
   }
-  out += ',';
+  *p++ = ',';
+  out.append(cell, static_cast<size_t>(p - cell));
 }
 
 namespace {

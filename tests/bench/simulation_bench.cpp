@@ -3,6 +3,8 @@
 #include <benchmark/benchmark.h>
 
 #include <charconv>
+#include <cinttypes>
+#include <cmath>
 #include <cstdio>
 #include <string>
 #include <utility>
@@ -76,12 +78,17 @@ BENCHMARK(BM_WltcWithTrace)->Unit(benchmark::kMillisecond);
 
 // The steps of one WLTC (from 40 %, 5 degC: engine, cold catalyst), recorded once.
 struct RecordedSteps final : StepObserver {
-  void on_step(const Measurement& m, const Command& c, const StepRecord& r) override { steps.push_back({m, c, r}); }
+  void on_signals(const ControllerSignals& s) override { signals = s; }
+  void on_step(const Measurement& m, const Command& c, const StepRecord& r) override {
+    steps.push_back({m, c, r, signals});
+  }
   struct Step {
     Measurement m;
     Command c;
     StepRecord r;
+    ControllerSignals signals;
   };
+  ControllerSignals signals;
   std::vector<Step> steps;
   uint64_t step_ns = 0;
 };
@@ -103,19 +110,118 @@ const RecordedSteps& wltc_steps() {
   return recorded;
 }
 
-// The trace writer alone, per row (TraceWriter::on_step), signals columns included.
-void BM_TraceRow(benchmark::State& state) {
-  const RecordedSteps& recorded = wltc_steps();
-  for (auto _ : state) {
-    TraceWriter trace(recorded.step_ns, 1, recorded.steps.size(), true);
-    for (const auto& s : recorded.steps) trace.on_step(s.m, s.c, s.r);
-    benchmark::DoNotOptimize(trace.csv().data());
+// The trace writer before issue 19 (std::to_chars with a precision for every number,
+// snprintf for the time's nanoseconds), kept here as the reference of BM_TraceRow: the
+// same rows, the same bytes (checked before timing).
+class TraceWriterBefore {
+ public:
+  explicit TraceWriterBefore(uint64_t step_ns, size_t rows) : step_ns_(step_ns) {
+    text_.reserve(2 * kBytesPerRow * rows);
+    text_ += TraceWriter::header();
+    text_.back() = ',';
+    text_ += TraceWriter::signal_header();
   }
+  void on_step(const Measurement& m, const Command& c, const StepRecord& r, const ControllerSignals& signals) {
+    cumulative_fuel_g_ += r.fuel_g;
+    const uint64_t k1 = m.step + 1;
+    const double dt_s = static_cast<double>(step_ns_) * units::kSecondsPerNanosecond;
+    const uint64_t t_ns = k1 * step_ns_;
+    append_u(t_ns / units::kWholeNanosecondsPerSecond);
+    char fraction[11];
+    std::snprintf(fraction, sizeof fraction, ".%09" PRIu64, t_ns % units::kWholeNanosecondsPerSecond);
+    text_ += fraction;
+    text_ += ',';
+    append_u(k1);
+    text_ += ',';
+    append_g(r.target_speed_mps * units::kKmhPerMps, 6);
+    append_g(r.speed_mps * units::kKmhPerMps, 6);
+    append_g(r.distance_m, 9);
+    append_g(r.grade_frac * units::kPercentPerFraction, 4);
+    text_ += mode_name(r.mode);
+    text_ += r.engine_on ? ",1," : ",0,";
+    for (double v :
+         {r.wheel_force_demand_N, r.wheel_force_N, r.friction_brake_N, r.engine_speed_radps * units::kRpmPerRadps,
+          r.engine_torque_Nm, r.front_motor_torque_Nm, r.rear_motor_torque_Nm, r.generator_torque_Nm,
+          r.battery.terminal_power_W * units::kKilowattsPerWatt, r.battery.current_A, r.battery.terminal_voltage_V}) {
+      append_g(v, 6);
+    }
+    append_g(r.soc_pct, 9);
+    append_g(r.battery_temperature_C, 6);
+    append_g(r.battery.heat_total_W, 6);
+    append_g(r.fuel_g / dt_s, 6);
+    append_g(cumulative_fuel_g_, 9);
+    for (double v : {r.co2_g / dt_s, r.hc_g / dt_s * units::kMilligramsPerGram,
+                     r.co_g / dt_s * units::kMilligramsPerGram, r.nox_g / dt_s * units::kMilligramsPerGram})
+      append_g(v, 6);
+    append_g(r.catalyst_temperature_C, 6);
+    for (double v : {r.tailpipe_hc_g, r.tailpipe_co_g, r.tailpipe_nox_g})
+      append_g(v / dt_s * units::kMilligramsPerGram, 6);
+    text_ += mode_name(c.mode);
+    text_ += ',';
+    text_ += mode_override_reason(c.mode, r.mode);
+    text_ += ',';
+    append_signal(signals.soc_forecast_pct);
+    for (double a : signals.mode_activation) append_signal(a);
+    for (double v : {signals.equivalence_factor, signals.candidate_cost_g, signals.planned_soc_pct}) append_signal(v);
+    text_.back() = '\n';
+  }
+  const std::string& csv() const { return text_; }
+
+ private:
+  static constexpr size_t kBytesPerRow = 360;
+  void append_g(double v, int precision) {
+    char buffer[40];
+    const auto r = std::to_chars(buffer, buffer + sizeof buffer, v, std::chars_format::general, precision);
+    text_.append(buffer, static_cast<size_t>(r.ptr - buffer));
+    text_ += ',';
+  }
+  void append_u(uint64_t v) {
+    char buffer[24];
+    const auto r = std::to_chars(buffer, buffer + sizeof buffer, v);
+    text_.append(buffer, static_cast<size_t>(r.ptr - buffer));
+  }
+  void append_signal(double v) {
+    if (std::isnan(v)) {
+      text_ += ',';
+    } else {
+      append_g(v, 6);
+    }
+  }
+  uint64_t step_ns_;
+  double cumulative_fuel_g_ = 0;
+  std::string text_;
+};
+
+std::string trace_now(const RecordedSteps& recorded) {
+  TraceWriter trace(recorded.step_ns, 1, recorded.steps.size(), true);
+  for (const auto& s : recorded.steps) {
+    trace.on_signals(s.signals);
+    trace.on_step(s.m, s.c, s.r);
+  }
+  return trace.csv();
+}
+
+std::string trace_before(const RecordedSteps& recorded) {
+  TraceWriterBefore trace(recorded.step_ns, recorded.steps.size());
+  for (const auto& s : recorded.steps) trace.on_step(s.m, s.c, s.r, s.signals);
+  return trace.csv();
+}
+
+// The trace writer alone, per row, signals columns included: now (TraceWriter) and
+// before (TraceWriterBefore), on the same recorded steps.
+void BM_TraceRow(benchmark::State& state, bool before) {
+  const RecordedSteps& recorded = wltc_steps();
+  if (trace_now(recorded) != trace_before(recorded)) {
+    state.SkipWithError("the trace writers disagree");
+    return;
+  }
+  for (auto _ : state) benchmark::DoNotOptimize(before ? trace_before(recorded) : trace_now(recorded));
   state.SetItemsProcessed(state.iterations() * static_cast<int64_t>(recorded.steps.size()));
   state.counters["ns_per_row"] = benchmark::Counter(static_cast<double>(state.iterations() * recorded.steps.size()),
                                                     benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
 }
-BENCHMARK(BM_TraceRow)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_TraceRow, now, false)->Unit(benchmark::kMillisecond);
+BENCHMARK_CAPTURE(BM_TraceRow, before_issue19, true)->Unit(benchmark::kMillisecond);
 
 // The numbers of the trace's rows (value, precision), for the formatters below.
 std::vector<std::pair<double, int>> wltc_numbers() {
