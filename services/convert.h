@@ -9,6 +9,7 @@
 #include "controller/energy_manager.h"
 #include "phevsim_dds.h"
 #include "plant/vehicle.h"
+#include "results.pb.h"
 #include "scenario.pb.h"
 
 namespace phevsim::services {
@@ -52,6 +53,17 @@ std::string check_aftertreatment(const dds::Aftertreatment& a);
 // not yet validated — received_scenario (services/content_store.h) validates it once
 // its files are here. Throws Error(kInput).
 config::ScenarioSpec scenario_of(const dds::LaneAssignment& a);
+
+// A scenario's acknowledgement (the logger's, or a --log-lanes worker's): `result` when
+// its files are written (in `output_dir`, "" when none), else null and `detail` says why.
+void to_dds(const std::string& id, uint64_t k, const results::RunSummary* result, const std::string& detail,
+            const std::string& output_dir, dds::ScenarioSummary& out);
+
+// A scenario's state for watchers once `steps_done` of its `steps` are done; `r` is
+// the last step's record (at `time_ns`).
+void to_dds(const std::string& id, const std::string& group, uint64_t seq, uint64_t steps_done, uint64_t steps,
+            uint64_t time_ns, const StepRecord& r, double fuel_cumulative_g, double soc_forecast_pct,
+            dds::MonitorSample& out);
 
 // The scenario id of a sample as a std::string.
 template <typename Sample>

@@ -136,8 +136,9 @@ const std::vector<RolePermissions>& security_roles() {
        {kServiceStatus, kScenarioSummary, kMonitorSample, kLoggerProgress},
        {kScenarioControl, kStepDone, kControllerSignals, kAftertreatment, kLaneAssignment, kStepBatch,
         kAftertreatmentBatch}},
-      {"worker",
-       {kWorkerStatus, kWorkerReport, kStepBatch, kAftertreatmentBatch, kFileRequest},
+      {"worker",  // a --log-lanes worker also writes its lanes' summaries and monitor samples
+       {kWorkerStatus, kWorkerReport, kStepBatch, kAftertreatmentBatch, kFileRequest, kScenarioSummary,
+        kMonitorSample},
        {kLaneAssignment, kFarmTick, kFileChunk}},
       {"monitor", {}, {kMonitorSample, kFarmProgress, kScenarioControl, kScenarioSummary}},
       {"dashboard", {}, {kMonitorSample, kFarmProgress, kScenarioControl, kScenarioSummary}},
