@@ -19,7 +19,7 @@ enum class ExitStatus : int {
   kIo = 4,               // an output file could not be written
   kRunFailed = 5,        // a run failed: the cycle not followed, a service lost, could not run
   kScenariosFailed = 6,  // a farm ran, but some of its scenarios failed (see its table)
-  kNothingSeen = 7,      // `monitor --once`: no running scenario seen in time
+  kNothingSeen = 7,      // `monitor --once`: no running scenario or farm seen in time
   kInternal = 70,        // an internal error of phevsim (a bug: please report it)
 };
 
@@ -37,7 +37,7 @@ inline constexpr std::array<ExitStatusRow, 8> kExitStatusTable = {{
     {ExitStatus::kIo, "an output file or folder could not be written"},
     {ExitStatus::kRunFailed, "the run failed: cycle not followed (files written), service lost, could not run"},
     {ExitStatus::kScenariosFailed, "some scenarios of a farm failed (each marked in the farm table)"},
-    {ExitStatus::kNothingSeen, "monitor --once saw no running scenario within --duration"},
+    {ExitStatus::kNothingSeen, "monitor --once saw no running scenario or farm within --duration"},
     {ExitStatus::kInternal, "internal error (a bug of phevsim: please report it)"},
 }};
 
