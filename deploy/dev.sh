@@ -15,6 +15,7 @@ case "$job" in
   main)  "$BUILD_DIR/orchestrator/phevsim" run orchestrator/data/scenarios/wltc_cdcs.pbtxt --out "$BUILD_DIR/out/wltc_cdcs" ;;
   test)  bash deploy/format.sh --check && ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)" ;;
   bench) "$BUILD_DIR/tests/phevsim_bench" && bash tests/bench/farm_scaling.sh "$(cd "$BUILD_DIR" && pwd)" &&
-         /usr/bin/python3 tests/bench/python_run.py "$BUILD_DIR" ;;
+         /usr/bin/python3 tests/bench/python_run.py "$BUILD_DIR" &&
+         bash tests/bench/watch_overhead.sh "$(cd "$BUILD_DIR" && pwd)" ;;
   *) echo "usage: deploy/dev.sh [main|test|bench]" >&2; exit 2 ;;
 esac

@@ -21,7 +21,18 @@ BUILD_PACKAGES=(
   fastddsgen fastdds-tools
   iproute2 procps util-linux
   python3-dev pybind11-dev python3-pybind11 python3-pytest
+  libboost1.74-dev chromium
 )
+# Node.js builds the dashboard's page (`npm ci` of orchestrator/dashboard/web) and runs
+# its browser tests. A Node.js that is already there (e.g. a nodejs package from another
+# repository, which brings its own npm) is used as it is: Debian's npm package would
+# conflict with it.
+if ! command -v node >/dev/null 2>&1; then
+  BUILD_PACKAGES+=(nodejs)
+fi
+if ! command -v npm >/dev/null 2>&1; then
+  BUILD_PACKAGES+=(npm)
+fi
 PACKAGES=("${RUNTIME_PACKAGES[@]}" "${BUILD_PACKAGES[@]}")
 
 # `install-deps.sh --runtime` prints the run-time list (space-separated) and installs nothing.

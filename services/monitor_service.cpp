@@ -2,7 +2,8 @@
 // (docs/dds-interface.md, "Monitor"). It reads the low-rate monitoring topics — the
 // logger's MonitorSample of each scenario (at most 10 per second, BEST_EFFORT) and
 // each farm's FarmProgress — plus the scenario control and summary topics, on every
-// partition unless given one (partition "*"). It is never a peer anybody waits for
+// partition unless given one (partition "*"; services/watch.h, the subscription it shares
+// with `phevsim dashboard`). It is never a peer anybody waits for
 // (its participant is "phevsim-monitor@<partition>"; plant and orchestrator wait for
 // named peers only) and it reads nothing at the step rate, so watching costs the
 // simulation nothing measurable. Listeners only queue samples (node.h); this loop
@@ -21,13 +22,11 @@
 #include <vector>
 
 #include "orchestrator/core/command_line.h"
-#include "phevsim_ddsPubSubTypes.h"
 #include "plant/common/error.h"
 #include "plant/common/units.h"
 #include "plant/vehicle.h"
-#include "results.pb.h"
-#include "services/convert.h"
 #include "services/service_common.h"
+#include "services/watch.h"
 
 namespace phevsim::services {
 namespace {
@@ -38,7 +37,6 @@ constexpr double kOnceDefaultTimeout_s = 30.0;  // --once without --duration: gi
 // --once prints no earlier than this after joining: the transient-local state of every
 // writer already running (farm progress, scenario control) arrives within it on one host.
 constexpr int kOnceSettle_ms = 1000;
-constexpr const char* kEveryPartition = "*";  // DDS partition wildcard: every partition, the default one too
 
 struct MonitorOptions {
   int domain_id = 0;
@@ -95,32 +93,12 @@ bool parse_monitor_args(const std::vector<std::string>& args, MonitorOptions* ou
   return true;
 }
 
-// What the monitor knows of one scenario (keyed by partition and id: farms in
-// different partitions reuse ids s1, s2, ...).
-struct Watched {
-  std::string id;
-  std::string group;
-  bool started = false;  // seen on scenario_control (a `phevsim run` scenario): it ends with its summary
-  dds::MonitorSample last;
-  bool have_sample = false;
-  uint64_t first_k = 0;  // the step of the first sample seen: earlier steps were before we joined
-  uint64_t missed = 0;   // samples published since the first one seen and never seen
-  uint64_t printed_seq = 0;
-  // step rate over the last refresh
-  uint64_t rate_k = 0;
-  Clock::time_point rate_t;
-  double steps_per_s = 0;
+// What the monitor printed of a scenario or farm: a line is printed when it moved.
+struct Printed {
+  uint64_t seq = 0;
   bool done = false;
-  bool done_printed = false;
-  bool ok = false;
-  bool have_summary = false;
-  results::RunSummary summary;
-};
-
-struct WatchedFarm {
-  dds::FarmProgress last;
-  bool printed_final = false;
-  std::string printed;  // the counts last printed: a line is printed when they change
+  bool final = false;    // a farm's finished line
+  std::string counts;    // a farm's counts last printed
 };
 
 // What a farm line reports that can change (the rate changes every sample).
@@ -140,14 +118,7 @@ class Monitor {
   explicit Monitor(const MonitorOptions& o)
       : options_(o),
         plain_(o.once || o.duration_s > 0 || !::isatty(STDOUT_FILENO)),
-        node_(o.domain_id, "monitor", o.group.empty() ? kEveryPartition : o.group),
-        samples_(
-            node_.reader<dds::MonitorSamplePubSubType>(topic::kMonitorSample, monitor_reader_qos(TopicKind::kMonitor))),
-        farms_(node_.reader<dds::FarmProgressPubSubType>(topic::kFarmProgress, monitor_reader_qos(TopicKind::kState))),
-        control_(node_.reader<dds::ScenarioControlPubSubType>(topic::kScenarioControl,
-                                                              monitor_reader_qos(TopicKind::kState))),
-        summary_(node_.reader<dds::ScenarioSummaryPubSubType>(topic::kScenarioSummary,
-                                                              monitor_reader_qos(TopicKind::kState))) {}
+        watch_(o.domain_id, o.group, o.scenario) {}
 
   int watch() {
     const auto start = Clock::now();
@@ -159,9 +130,9 @@ class Monitor {
       next += std::chrono::milliseconds(kRefreshPeriod_ms);
       std::this_thread::sleep_until(next);
       const auto now = Clock::now();
-      collect(now);
+      watch_.collect(now);
       if (options_.once) {
-        if (anything_seen() && now - start >= std::chrono::milliseconds(kOnceSettle_ms)) {
+        if (watch_.anything_seen() && now - start >= std::chrono::milliseconds(kOnceSettle_ms)) {
           print_plain(true);
           return exit_code(ExitStatus::kOk);
         }
@@ -175,99 +146,12 @@ class Monitor {
                 << (options_.group.empty() ? "" : ", partition " + options_.group) << "\n";
       return exit_code(ExitStatus::kNothingSeen);
     }
-    collect(Clock::now());
+    watch_.collect(Clock::now());
     if (plain_) print_plain(false);
     return 0;
   }
 
  private:
-  bool wanted(const std::string& id) const {
-    if (options_.scenario.empty() || id == options_.scenario) return true;
-    return id.size() > options_.scenario.size() && id.compare(0, options_.scenario.size(), options_.scenario) == 0 &&
-           id[options_.scenario.size()] == '.';
-  }
-  bool anything_seen() const {
-    for (const auto& [key, w] : watched_) {
-      if (w.have_sample) return true;
-    }
-    return options_.scenario.empty() && !farms_seen_.empty();
-  }
-  static std::string key_of(const std::string& group, const std::string& id) { return group + "\n" + id; }
-
-  // Scenario control and summaries carry no partition: they apply to the scenarios of
-  // that id that were started by control (`phevsim run`; farm scenarios end with their
-  // last sample).
-  template <typename F>
-  void for_started(const std::string& id, F f) {
-    for (auto& [key, w] : watched_) {
-      if (w.id == id && w.started) f(w);
-    }
-  }
-
-  void collect(Clock::time_point now) {
-    controls_.clear();
-    control_.drain(controls_);
-    for (const auto& c : controls_) {
-      const std::string id = id_of(c);
-      if (!wanted(id)) continue;
-      if (c.action() == dds::CONTROL_START) {
-        started_ids_[id] = true;
-        for (auto& [key, w] : watched_) {
-          if (w.id == id) w.started = true;
-        }
-      } else if (c.action() == dds::CONTROL_ABORT) {
-        for_started(id, [](Watched& w) {
-          if (!w.done) w.done = true, w.ok = false;
-        });
-      }
-    }
-    samples_in_.clear();
-    samples_.drain(samples_in_);
-    for (const auto& s : samples_in_) {
-      const std::string id = id_of(s);
-      if (!wanted(id)) continue;
-      Watched& w = watched_[key_of(s.group().to_string(), id)];
-      if (w.have_sample && s.seq() <= w.last.seq()) w = Watched();  // the id was started again
-      if (!w.have_sample) {
-        w.id = id;
-        w.group = s.group().to_string();
-        w.started = started_ids_.count(id) > 0;
-        w.first_k = s.seq() == 1 ? 0 : s.k();  // seq 1 is after the first step: nothing came before
-        w.rate_t = now;
-        w.rate_k = s.k();
-      } else {
-        w.missed += s.seq() - w.last.seq() - 1;
-      }
-      w.have_sample = true;
-      w.last = s;
-      if (!w.started && s.k() == s.steps()) w.done = true, w.ok = true;  // a farm scenario's last step
-    }
-    summaries_.clear();
-    summary_.drain(summaries_);
-    for (const auto& m : summaries_) {
-      const std::string id = id_of(m);
-      if (!wanted(id)) continue;
-      // Only scenarios seen running: the logger's history may hold summaries of older runs.
-      for_started(id, [&](Watched& w) {
-        if (!w.have_sample || w.done) return;
-        w.done = true;
-        w.have_summary = m.ok() && w.summary.ParseFromArray(m.summary_protobuf().data(),
-                                                            static_cast<int>(m.summary_protobuf().size()));
-        w.ok = w.have_summary;
-      });
-    }
-    farms_in_.clear();
-    farms_.drain(farms_in_);
-    for (const auto& f : farms_in_) farms_seen_[key_of(f.group().to_string(), f.farm().to_string())].last = f;
-    for (auto& [key, w] : watched_) {
-      const double dt_s = std::chrono::duration<double>(now - w.rate_t).count();
-      if (!w.have_sample || dt_s <= 0) continue;
-      w.steps_per_s = static_cast<double>(w.last.k() - w.rate_k) / dt_s;
-      w.rate_k = w.last.k();
-      w.rate_t = now;
-    }
-  }
-
   static std::string workers_of(const dds::FarmProgress& f) {
     std::string out;
     for (const auto& l : f.workers()) {
@@ -280,9 +164,10 @@ class Monitor {
   // One line per scenario that moved since the last print (all of them when `all`),
   // formatted like trace.csv (%.6g speed, %.9g SOC and fuel) so lines compare with it.
   void print_plain(bool all) {
-    for (auto& [key, w] : watched_) {
+    for (const auto& [key, w] : watch_.scenarios()) {
       const dds::MonitorSample& s = w.last;
-      if (w.have_sample && (all || s.seq() != w.printed_seq)) {
+      Printed& p = printed_[key];
+      if (w.have_sample && (all || s.seq() != p.seq)) {
         std::printf("monitor: scenario=%s partition=%s step=%" PRIu64 " steps=%" PRIu64 " time_s=%" PRIu64 ".%09" PRIu64
                     " speed_kmh=%.6g target_kmh=%.6g soc_pct=%.9g soc_forecast_pct=%.6g mode=%s engine_on=%d"
                     " engine_kW=%s battery_kW=%s fuel_g=%.9g steps_per_s=%.0f since_step=%" PRIu64 " missed=%" PRIu64
@@ -293,9 +178,9 @@ class Monitor {
                     s.soc_forecast_pct(), mode_name(static_cast<Mode>(s.mode())), s.engine_on() ? 1 : 0,
                     kw(s.engine_power_W()).c_str(), kw(s.battery_power_W()).c_str(), s.fuel_cumulative_g(),
                     w.steps_per_s, w.first_k, w.missed);
-        w.printed_seq = s.seq();
+        p.seq = s.seq();
       }
-      if (w.done && !w.done_printed) {
+      if (w.done && !p.done) {
         if (w.have_summary) {
           std::printf("monitor: scenario=%s done ok=1 fuel_L=%.6g distance_km=%.6g fuel_L_per_100km=%.6g\n",
                       w.id.c_str(), w.summary.fuel_l(), w.summary.distance_km(), w.summary.fuel_l_per_100km());
@@ -303,20 +188,20 @@ class Monitor {
           std::printf("monitor: scenario=%s partition=%s done ok=%d fuel_g=%.9g\n", w.id.c_str(),
                       w.group.empty() ? "-" : w.group.c_str(), w.ok ? 1 : 0, s.fuel_cumulative_g());
         }
-        w.done_printed = true;
+        p.done = true;
       }
     }
     if (options_.scenario.empty()) {
-      for (auto& [key, farm] : farms_seen_) {
-        const dds::FarmProgress& f = farm.last;
-        if (!all && (farm.printed_final || counts_of(f) == farm.printed)) continue;
+      for (const auto& [key, f] : watch_.farms()) {
+        Printed& p = printed_farms_[key];
+        if (!all && (p.final || counts_of(f) == p.counts)) continue;
         std::printf("monitor: farm=%s partition=%s done=%u total=%u failed=%u running=%u steps=%" PRIu64 "/%" PRIu64
                     " scenario_steps_per_s=%.0f remaining_s=%.0f finished=%d workers=%s\n",
                     f.farm().c_str(), f.group().size() == 0 ? "-" : f.group().c_str(), f.done(), f.total(), f.failed(),
                     f.running(), f.steps_done(), f.steps_total(), f.scenario_steps_per_s(), f.remaining_s(),
                     f.finished() ? 1 : 0, workers_of(f).c_str());
-        farm.printed = counts_of(f);
-        farm.printed_final = f.finished();
+        p.counts = counts_of(f);
+        p.final = f.finished();
       }
     }
     std::fflush(stdout);
@@ -324,16 +209,15 @@ class Monitor {
 
   void print_table() {
     double total_rate = 0;
-    for (const auto& [key, w] : watched_) total_rate += w.done ? 0 : w.steps_per_s;
+    for (const auto& [key, w] : watch_.scenarios()) total_rate += w.done ? 0 : w.steps_per_s;
     std::printf("\033[H\033[2Jphevsim monitor: domain %d, %s, %zu scenario(s), %zu farm(s), %.0f steps/s in all\n\n",
                 options_.domain_id,
-                options_.group.empty() ? "every partition" : ("partition " + options_.group).c_str(), watched_.size(),
-                farms_seen_.size(), total_rate);
-    if (!farms_seen_.empty()) {
+                options_.group.empty() ? "every partition" : ("partition " + options_.group).c_str(), watch_.scenarios().size(),
+                watch_.farms().size(), total_rate);
+    if (!watch_.farms().empty()) {
       std::printf("%-28s %11s %7s %8s %12s %9s  %s\n", "farm", "done/total", "failed", "running", "steps/s", "left s",
                   "workers (busy/lanes)");
-      for (const auto& [key, farm] : farms_seen_) {
-        const dds::FarmProgress& f = farm.last;
+      for (const auto& [key, f] : watch_.farms()) {
         char done[32];
         std::snprintf(done, sizeof done, "%u/%u", f.done(), f.total());
         std::printf("%-28.28s %11s %7u %8u %12.0f %9.0f  %s%s\n", f.farm().c_str(), done, f.failed(), f.running(),
@@ -345,7 +229,7 @@ class Monitor {
                 "target", "SOC", "fcast", "mode", "engine", "battery", "fuel", "steps/s", "missed");
     std::printf("%-24s %-14s %13s %7s %7s %7s %7s %8s %7s %7s %8s %7s %6s\n", "", "", "", "km/h", "km/h", "%", "%", "",
                 "kW", "kW", "g", "", "");
-    for (const auto& [key, w] : watched_) {
+    for (const auto& [key, w] : watch_.scenarios()) {
       const dds::MonitorSample& s = w.last;
       char step[32];
       std::snprintf(step, sizeof step, "%" PRIu64 "/%" PRIu64, s.k(), s.steps());
@@ -361,18 +245,9 @@ class Monitor {
 
   MonitorOptions options_;
   bool plain_;
-  Node node_;
-  Reader<dds::MonitorSample>& samples_;
-  Reader<dds::FarmProgress>& farms_;
-  Reader<dds::ScenarioControl>& control_;
-  Reader<dds::ScenarioSummary>& summary_;
-  std::map<std::string, Watched> watched_;
-  std::map<std::string, WatchedFarm> farms_seen_;
-  std::map<std::string, bool> started_ids_;
-  std::vector<dds::MonitorSample> samples_in_;
-  std::vector<dds::FarmProgress> farms_in_;
-  std::vector<dds::ScenarioControl> controls_;
-  std::vector<dds::ScenarioSummary> summaries_;
+  Watch watch_;
+  std::map<std::string, Printed> printed_;
+  std::map<std::string, Printed> printed_farms_;
 };
 
 }  // namespace

@@ -12,10 +12,11 @@ set(LIB_plant/cycles phevsim::plant)
 set(LIB_controller phevsim::controller phevsim::forecaster_training)
 set(LIB_orchestrator/core phevsim::sim)
 if(PHEVSIM_WITH_DDS)
-  list(APPEND TEST_AREAS services orchestrator/dds orchestrator/studies orchestrator/cli)
+  list(APPEND TEST_AREAS services orchestrator/dds orchestrator/studies orchestrator/dashboard orchestrator/cli)
   set(LIB_services phevsim::services)
   set(LIB_orchestrator/dds phevsim::orchestration)
   set(LIB_orchestrator/studies phevsim::studies)
+  set(LIB_orchestrator/dashboard phevsim::dashboard)
   set(LIB_orchestrator/cli phevsim::cli)
 endif()
 foreach(area ${TEST_AREAS})
@@ -33,7 +34,7 @@ foreach(area ${TEST_AREAS})
       add_dependencies(${target} phevsim)
     endif()
     set(extra_properties)
-    if(target MATCHES "^(orchestrator_dds_(load|dds_run|farm|farm_pool|netns|monitor)|services_foreign_subscriber|orchestrator_studies_reproduce|orchestrator_cli_exit_codes)_test$")
+    if(target MATCHES "^(orchestrator_dds_(load|dds_run|farm|farm_pool|netns|monitor)|services_foreign_subscriber|orchestrator_studies_reproduce|orchestrator_cli_exit_codes|orchestrator_dashboard_browser)_test$")
       # Multi-process DDS runs (up to a dozen processes on a 2-core machine): one at a
       # time, so that the stop-time bound of the fault tests (2 s) measures the system,
       # not the contention of other tests.
@@ -42,6 +43,14 @@ foreach(area ${TEST_AREAS})
     gtest_discover_tests(${target} DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 900 ${extra_properties})
   endforeach()
 endforeach()
+
+# The browser test drives Chromium with the build's playwright-core (`npm ci` of
+# orchestrator/dashboard/web) and leaves its screenshots in the build tree.
+if(TARGET orchestrator_dashboard_browser_test)
+  target_compile_definitions(orchestrator_dashboard_browser_test PRIVATE
+                             PHEVSIM_PLAYWRIGHT="${PHEVSIM_DASHBOARD_NODE_MODULES}/playwright-core"
+                             PHEVSIM_ARTEFACT_DIR="${CMAKE_CURRENT_BINARY_DIR}/artefacts/dashboard")
+endif()
 
 # The layers (docs/architecture.md §2): the target graph of a fresh configuration points
 # down with no cycle, and the lower layers build without Fast DDS.

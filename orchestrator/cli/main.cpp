@@ -10,6 +10,7 @@
 
 #include "orchestrator/cli/controllers_command.h"
 #include "orchestrator/cli/cycle_command.h"
+#include "orchestrator/dashboard/dashboard.h"
 #include "orchestrator/cli/farm_command.h"
 #include "orchestrator/cli/predictor_command.h"
 #include "orchestrator/cli/procedure_command.h"
@@ -37,6 +38,7 @@ std::string usage() {
          "  farm FARM.pbtxt         run a sweep of scenarios on workers; one table of results\n"
          "  worker                  DDS service: hosts many farm scenarios at once\n"
          "  monitor                 live view of every run and farm on the DDS domain (read-only)\n"
+         "  dashboard               the live view and finished results in a browser (HTTP, WebSocket)\n"
          "  controllers             the energy managers a scenario can name, one line each\n"
          "  cycle list              the drive cycles shipped with phevsim\n"
          "  cycle stats CYCLE...    distance, times, speeds and stops of cycles (paper Table 2)\n"
@@ -79,6 +81,7 @@ int dispatch(const std::string& command, const std::vector<std::string>& rest) {
   if (command == "controller") return phevsim::services::controller_main(rest);
   if (command == "logger") return phevsim::services::logger_main(rest);
   if (command == "monitor") return phevsim::services::monitor_main(rest);
+  if (command == "dashboard") return phevsim::dashboard::dashboard_command(rest);
   if (command == "worker") return phevsim::services::worker_main(rest);
   if (command == "farm") return phevsim::farm_command(rest);
   if (command == "rank") return phevsim::rank_command(rest);

@@ -109,18 +109,41 @@ FinishedRun read_finished_run(const std::string& dir) {
   return run;
 }
 
-std::string compare_table(const std::vector<FinishedRun>& runs) {
+CompareTable compare_rows(const std::vector<FinishedRun>& runs) {
   if (runs.empty()) throw Error(ErrorCode::kConfig, "compare: no run folder given");
-  // Labels: folder names, numbered where two are alike.
-  std::vector<std::string> labels;
+  CompareTable t;
   std::map<std::string, int> seen;
   for (const FinishedRun& r : runs) {
     const int n = ++seen[r.label];
-    labels.push_back(n == 1 ? r.label : r.label + "#" + std::to_string(n));
+    t.labels.push_back(n == 1 ? r.label : r.label + "#" + std::to_string(n));
+  }
+  t.text_rows = {{"scenario", {}}, {"cycle", {}}, {"controller", {}}};
+  for (const FinishedRun& r : runs) {
+    t.text_rows[0].values.push_back(r.summary.scenario());
+    t.text_rows[1].values.push_back(r.summary.cycle());
+    t.text_rows[2].values.push_back(r.summary.controller());
   }
   std::vector<std::vector<std::pair<std::string, double>>> numbers(runs.size());
   for (size_t i = 0; i < runs.size(); ++i) collect(runs[i].summary, "", &numbers[i]);
+  for (size_t row = 0; row < numbers[0].size(); ++row) {
+    CompareTable::Row r;
+    r.name = numbers[0][row].first;
+    const double first = numbers[0][row].second;
+    for (size_t i = 0; i < runs.size(); ++i) {
+      const double v = numbers[i][row].second;
+      r.values.push_back(v);
+      r.diffs.push_back(v - first);
+      r.percents.push_back(first != 0 && std::isfinite(first) && std::isfinite(v)
+                               ? (v - first) / std::fabs(first) * units::kPercentPerFraction
+                               : std::nan(""));
+    }
+    t.rows.push_back(std::move(r));
+  }
+  return t;
+}
 
+std::string compare_table(const std::vector<FinishedRun>& runs) {
+  const CompareTable t = compare_rows(runs);
   // Columns: the first run's value; for every other run its value, its difference
   // from the first and that difference in % of the first.
   std::ostringstream out;
@@ -130,36 +153,28 @@ std::string compare_table(const std::vector<FinishedRun>& runs) {
   auto name_cell = [&](const std::string& name) {
     out << name << std::string(static_cast<size_t>(std::max(0, kFieldWidth - static_cast<int>(name.size()))), ' ');
   };
-  auto text_row = [&](const std::string& name, auto of) {
-    name_cell(name);
-    for (size_t i = 0; i < runs.size(); ++i) {
-      pad(of(runs[i]), kValueWidth);
-      if (i > 0) pad("", kDiffWidth + 1 + kPercentWidth);
-    }
-    out << '\n';
-  };
   name_cell("run");
-  for (size_t i = 0; i < runs.size(); ++i) {
-    pad(labels[i], kValueWidth);
+  for (size_t i = 0; i < t.labels.size(); ++i) {
+    pad(t.labels[i], kValueWidth);
     if (i > 0) pad("diff", kDiffWidth), pad("diff %", kPercentWidth);
   }
   out << '\n';
-  text_row("scenario", [](const FinishedRun& r) { return r.summary.scenario(); });
-  text_row("cycle", [](const FinishedRun& r) { return r.summary.cycle(); });
-  text_row("controller", [](const FinishedRun& r) { return r.summary.controller(); });
-  for (size_t row = 0; row < numbers[0].size(); ++row) {
-    const auto& [name, first] = numbers[0][row];
-    name_cell(name);
-    pad(number(first), kValueWidth);
-    for (size_t i = 1; i < runs.size(); ++i) {
-      const double v = numbers[i][row].second;
-      const double diff = v - first;
-      pad(number(v), kValueWidth);
-      pad((diff > 0 ? "+" : "") + number(diff), kDiffWidth);
+  for (const CompareTable::TextRow& row : t.text_rows) {
+    name_cell(row.name);
+    for (size_t i = 0; i < row.values.size(); ++i) {
+      pad(row.values[i], kValueWidth);
+      if (i > 0) pad("", kDiffWidth + 1 + kPercentWidth);
+    }
+    out << '\n';
+  }
+  for (const CompareTable::Row& row : t.rows) {
+    name_cell(row.name);
+    pad(number(row.values[0]), kValueWidth);
+    for (size_t i = 1; i < row.values.size(); ++i) {
+      pad(number(row.values[i]), kValueWidth);
+      pad((row.diffs[i] > 0 ? "+" : "") + number(row.diffs[i]), kDiffWidth);
       char pct[32] = "-";
-      if (first != 0 && std::isfinite(first) && std::isfinite(v)) {
-        std::snprintf(pct, sizeof pct, "%+.2f", diff / std::fabs(first) * units::kPercentPerFraction);
-      }
+      if (std::isfinite(row.percents[i])) std::snprintf(pct, sizeof pct, "%+.2f", row.percents[i]);
       pad(pct, kPercentWidth);
     }
     out << '\n';

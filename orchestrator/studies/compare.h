@@ -21,6 +21,25 @@ struct FinishedRun {
 // summary of another program is not compared silently).
 FinishedRun read_finished_run(const std::string& dir);
 
+// The table of compare_table, as data (the dashboard draws it as HTML).
+struct CompareTable {
+  std::vector<std::string> labels;  // one per run: folder names, numbered where two are alike
+  struct TextRow {
+    std::string name;                 // "scenario", "cycle", "controller"
+    std::vector<std::string> values;  // one per run
+  };
+  struct Row {
+    std::string name;            // the summary field ("fuel_l", "energy.fuel_MJ", ...)
+    std::vector<double> values;  // one per run
+    std::vector<double> diffs;   // values[i] - values[0] (0 for the first run)
+    // diffs[i] in % of |values[0]|; NaN where values[0] is 0 or a value is not finite
+    std::vector<double> percents;
+  };
+  std::vector<TextRow> text_rows;
+  std::vector<Row> rows;
+};
+CompareTable compare_rows(const std::vector<FinishedRun>& runs);
+
 // Every figure of the summaries (the top-level numbers of RunSummary in schema order,
 // then its energy balance and sizing), one row each: the first run's value, then each
 // other run's value with its difference from the first (absolute, and in % of the

@@ -29,13 +29,14 @@ LAYER = {
     "phevsim_python": 4,
     "phevsim_orchestration": 5,
     "phevsim_studies": 6,
-    "phevsim_cli": 7,
-    "phevsim": 8,
+    "phevsim_dashboard": 7,
+    "phevsim_cli": 8,
+    "phevsim": 9,
 }
 # Third-party libraries (matched in the node label) and the targets allowed to link them.
 RESTRICTED = {
     "fastrtps": {"phevsim_dds_types", "phevsim_services", "phevsim_orchestration", "phevsim_studies",
-                 "phevsim_cli", "phevsim"},
+                 "phevsim_dashboard", "phevsim_cli", "phevsim"},
     "torch": {"phevsim_controller", "phevsim_forecaster_training"},
     "libc10": {"phevsim_controller", "phevsim_forecaster_training"},
     "pybind11": {"phevsim_python"},

@@ -1,0 +1,308 @@
+// The page of `phevsim dashboard` (orchestrator/dashboard/dashboard.h): live scenarios
+// and farms from the WebSocket /ws, finished folders from /api/*. Charts are uPlot,
+// served by the binary like this file.
+'use strict';
+
+const MODES = ['EV', 'series', 'parallel', 'engine'];
+const MODE_COLOURS = ['#2f8f4e', '#3d7fd0', '#d08a2b', '#b03a3a'];
+const PALETTE = ['#1f77b4', '#d62728', '#2ca02c', '#9467bd', '#ff7f0e', '#17becf', '#8c564b', '#e377c2'];
+const CHART_HEIGHT = 190;
+const RECONNECT_MS = 2000;
+const COLUMNS = ['time_s', 'speed_kmh', 'target_kmh', 'soc_pct', 'soc_forecast_pct', 'mode', 'engine_kW', 'battery_kW', 'fuel_g'];
+
+const live = { scenarios: new Map(), farms: new Map(), selected: null, charts: null, chartKey: null, domain: null };
+const results = { runs: new Map(), checked: [], charts: [] };
+
+function el(tag, attrs = {}, ...children) {
+  const e = document.createElement(tag);
+  for (const [k, v] of Object.entries(attrs)) {
+    if (k === 'class') e.className = v; else if (k.startsWith('data-')) e.setAttribute(k, v); else e[k] = v;
+  }
+  for (const c of children) e.append(c instanceof Node ? c : document.createTextNode(String(c)));
+  return e;
+}
+function fmt(v, digits = 6) {
+  if (v === null || v === undefined || Number.isNaN(v)) return '–';
+  return String(Number(Number(v).toPrecision(digits)));
+}
+function fixed(v, d) { return v === null || v === undefined ? '–' : Number(v).toFixed(d); }
+function chartWidth(container) { return Math.max(560, container.clientWidth - 12); }
+
+// A uPlot chart against time: `series` [{label, stroke, dash}], `data` [x, y1, y2...].
+function timeChart(container, title, yLabel, series, data, extra = {}) {
+  const div = el('div', { class: 'chart' });
+  container.append(div);
+  const opts = {
+    title, width: chartWidth(container), height: CHART_HEIGHT,
+    scales: { x: { time: false } },
+    legend: { live: true },
+    axes: [{ label: 'time (s)', size: 40 }, { label: yLabel, size: 60 }],
+    series: [{ label: 'time (s)', value: (u, v) => fmt(v, 5) },
+      ...series.map(s => ({ label: s.label, stroke: s.stroke, width: 1.5, dash: s.dash, spanGaps: true,
+        value: s.value || ((u, v) => fmt(v, 4)), points: { show: false } }))],
+    ...extra,
+  };
+  return new uPlot(opts, data, div);
+}
+
+// The mode each step delivered, as coloured bars on the mode's row.
+function modeChart(container, data) {
+  const draw = u => {
+    const [t, m] = u.data;
+    const ctx = u.ctx;
+    ctx.save();
+    for (let i = 0; i + 1 < t.length; i++) {
+      if (m[i] === null) continue;
+      const x0 = u.valToPos(t[i], 'x', true), x1 = u.valToPos(t[i + 1], 'x', true);
+      const y0 = u.valToPos(m[i] + 0.35, 'y', true), y1 = u.valToPos(m[i] - 0.35, 'y', true);
+      ctx.fillStyle = MODE_COLOURS[m[i]] || '#888';
+      ctx.fillRect(x0, y0, Math.max(1, x1 - x0), y1 - y0);
+    }
+    ctx.restore();
+  };
+  return timeChart(container, 'Mode delivered', 'mode',
+    [{ label: 'mode', stroke: 'rgba(0,0,0,0)', value: (u, v) => (v === null || v === undefined ? '–' : MODES[v]) }], data, {
+      scales: { x: { time: false }, y: { range: [-0.5, 3.5] } },
+      axes: [{ label: 'time (s)', size: 40 },
+        { label: 'mode', size: 60, splits: () => [0, 1, 2, 3], values: (u, vals) => vals.map(v => MODES[v] || '') }],
+      hooks: { draw: [draw] },
+    });
+}
+
+// ---- live ----------------------------------------------------------------------
+
+function emptySeries() { const s = {}; for (const c of COLUMNS) s[c] = []; return s; }
+
+function onMessage(msg) {
+  live.domain = msg.domain;
+  if (msg.type === 'snapshot') live.scenarios.clear();
+  for (const sc of msg.scenarios) {
+    let known = live.scenarios.get(sc.key);
+    if (!known || sc.restart) { known = { data: emptySeries() }; live.scenarios.set(sc.key, known); }
+    if (sc.points) for (const c of COLUMNS) known.data[c].push(...sc.points[c]);
+    known.meta = sc;
+  }
+  if (msg.type === 'snapshot') live.farms.clear();
+  for (const f of msg.farms) live.farms.set(f.key, f);
+  if (!live.selected || !live.scenarios.has(live.selected)) {
+    const running = [...live.scenarios.values()].find(s => !s.meta.done) || [...live.scenarios.values()][0];
+    live.selected = running ? running.meta.key : null;
+  }
+  renderLists();
+  renderLiveCharts();
+}
+
+function renderLists() {
+  const body = document.querySelector('#scenarios tbody');
+  body.replaceChildren();
+  for (const [key, s] of live.scenarios) {
+    const m = s.meta;
+    const state = m.done ? (m.ok ? 'done' + (m.fuel_l_per_100km !== null ? ` · ${fixed(m.fuel_l_per_100km, 2)} L/100 km` : '') : 'FAILED') : 'running';
+    const row = el('tr', { class: key === live.selected ? 'selected' : '', 'data-key': key, 'data-id': m.id },
+      el('td', {}, m.id), el('td', {}, m.partition || '–'), el('td', { class: 'num' }, `${m.step}/${m.steps}`),
+      el('td', {}, m.mode), el('td', { class: 'num' }, fixed(m.steps_per_s, 0)), el('td', { class: 'state' }, state));
+    row.onclick = () => { live.selected = key; renderLists(); renderLiveCharts(); };
+    body.append(row);
+  }
+  document.getElementById('no-scenarios').style.display = live.scenarios.size ? 'none' : '';
+  const farms = document.querySelector('#farms tbody');
+  farms.replaceChildren();
+  for (const [key, f] of live.farms) {
+    const pct = f.total ? (100 * f.done) / f.total : 0;
+    const bar = el('span', { class: 'bar' }, el('span'));
+    bar.firstChild.style.width = pct + '%';
+    const workers = f.workers.map(w => `${w.worker} ${w.busy}/${w.lanes}`).join(', ') || '–';
+    farms.append(el('tr', { 'data-key': key, 'data-done': f.done, 'data-total': f.total },
+      el('td', {}, f.farm + (f.finished ? ' (finished)' : '')), el('td', { class: 'done' }, bar, `${f.done}/${f.total}`),
+      el('td', { class: 'num' }, f.failed), el('td', { class: 'num' }, f.running),
+      el('td', { class: 'num' }, fixed(f.scenario_steps_per_s, 0)), el('td', { class: 'num' }, fixed(f.remaining_s, 0) + ' s'),
+      el('td', {}, workers)));
+  }
+  document.getElementById('no-farms').style.display = live.farms.size ? 'none' : '';
+}
+
+function liveData(d) {
+  return {
+    speed: [d.time_s, d.speed_kmh, d.target_kmh],
+    soc: [d.time_s, d.soc_pct, d.soc_forecast_pct],
+    mode: [d.time_s, d.mode],
+    power: [d.time_s, d.engine_kW, d.battery_kW],
+    fuel: [d.time_s, d.fuel_g],
+  };
+}
+
+function renderLiveCharts() {
+  const container = document.getElementById('live-charts');
+  const s = live.selected && live.scenarios.get(live.selected);
+  if (!s) { container.replaceChildren(); live.charts = null; live.chartKey = null; return; }
+  document.getElementById('live-title').textContent =
+    `${s.meta.id} — step ${s.meta.step} of ${s.meta.steps}` + (s.meta.since_step ? ` (seen from step ${s.meta.since_step})` : '') +
+    (s.meta.missed ? `, ${s.meta.missed} samples missed` : '');
+  const data = liveData(s.data);
+  if (live.chartKey !== live.selected || !live.charts) {
+    container.replaceChildren();
+    live.charts = {
+      speed: timeChart(container, 'Speed', 'speed (km/h)', [{ label: 'speed (km/h)', stroke: '#1f77b4' },
+        { label: 'target (km/h)', stroke: '#888', dash: [6, 4] }], data.speed),
+      soc: timeChart(container, 'State of charge', 'SOC (%)', [{ label: 'SOC (%)', stroke: '#2ca02c' },
+        { label: 'controller SOC forecast (%)', stroke: '#9467bd', dash: [6, 4] }], data.soc),
+      mode: modeChart(container, data.mode),
+      power: timeChart(container, 'Power', 'power (kW)', [{ label: 'engine (kW)', stroke: '#d62728' },
+        { label: 'battery (kW, + discharging)', stroke: '#1f77b4' }], data.power),
+      fuel: timeChart(container, 'Fuel so far', 'fuel (g)', [{ label: 'fuel (g)', stroke: '#8c564b' }], data.fuel),
+    };
+    live.chartKey = live.selected;
+  } else {
+    for (const k of Object.keys(live.charts)) live.charts[k].setData(data[k]);
+  }
+  container.dataset.key = live.selected;
+  container.dataset.points = String(s.data.time_s.length);
+}
+
+function connect() {
+  const status = document.getElementById('status');
+  const ws = new WebSocket(`ws://${location.host}/ws`);
+  ws.onopen = () => { status.textContent = 'connected'; };
+  ws.onmessage = e => {
+    onMessage(JSON.parse(e.data));
+    status.textContent = `live · DDS domain ${live.domain} · ${live.scenarios.size} scenario(s), ${live.farms.size} farm(s)`;
+  };
+  ws.onclose = () => { status.textContent = 'disconnected: retrying…'; setTimeout(connect, RECONNECT_MS); };
+}
+
+// ---- results -------------------------------------------------------------------
+
+async function getJson(url) {
+  const r = await fetch(url);
+  const body = await r.json();
+  if (!r.ok) throw new Error(body.error || `${r.status}`);
+  return body;
+}
+const q = p => 'path=' + encodeURIComponent(p);
+
+async function loadFolders() {
+  const list = await getJson('/api/folders');
+  const body = document.querySelector('#folders tbody');
+  body.replaceChildren();
+  for (const f of list.folders) addFolderRow(f.path, f.kind);
+  document.getElementById('no-folders').style.display = list.folders.length ? 'none' : '';
+}
+
+function addFolderRow(path, kind) {
+  const body = document.querySelector('#folders tbody');
+  if (body.querySelector(`tr[data-path="${CSS.escape(path)}"]`)) return;
+  const box = el('input', { type: 'checkbox' });
+  if (kind === 'run') box.onchange = () => toggleRun(path, box.checked);
+  const row = el('tr', { 'data-path': path, 'data-kind': kind }, el('td', {}, kind === 'run' ? box : ''), el('td', {}, path), el('td', {}, kind));
+  if (kind === 'farm') row.onclick = () => openFarm(path);
+  body.append(row);
+  return box;
+}
+
+async function toggleRun(path, on) {
+  const error = document.getElementById('open-error');
+  error.textContent = '';
+  if (on) {
+    try {
+      if (!results.runs.has(path)) results.runs.set(path, await getJson('/api/run?' + q(path)));
+      if (!results.checked.includes(path)) results.checked.push(path);
+    } catch (e) { error.textContent = e.message; return; }
+  } else {
+    results.checked = results.checked.filter(p => p !== path);
+  }
+  await renderResults();
+}
+
+async function openFarm(path) {
+  const view = document.getElementById('farm-view');
+  try {
+    const farm = await getJson('/api/farm?' + q(path));
+    const lines = farm.table.trim().split('\n').map(l => l.split(','));
+    const head = lines[0];
+    const keep = ['label', 'status', 'fuel_l_per_100km', 'electricity_kwh_per_100km', 'soc_end_pct', 'distance_km'].map(c => head.indexOf(c)).filter(i => i >= 0);
+    const table = el('table', { class: 'list', id: 'farm-table' },
+      el('thead', {}, el('tr', {}, ...keep.map(i => el('th', {}, head[i])))),
+      el('tbody', {}, ...lines.slice(1).map(r => el('tr', {}, ...keep.map(i => el('td', {}, r[i] ?? ''))))));
+    view.replaceChildren(el('h2', {}, `Farm ${farm.table_file}`), el('div', { class: 'farm-table' }, table),
+      el('p', { class: 'hint' }, 'Its scenario folders are listed above: tick them to overlay.'));
+    for (const label of farm.runs) addFolderRow(farm.path + '/' + label, 'run');
+  } catch (e) { document.getElementById('open-error').textContent = e.message; }
+}
+
+function overlay(key) {
+  const tables = results.checked.map(p => { const t = results.runs.get(p).trace; return [t.time_s, t[key]]; });
+  return tables.length === 1 ? tables[0] : uPlot.join(tables);
+}
+
+async function renderResults() {
+  const container = document.getElementById('result-charts');
+  container.replaceChildren();
+  const withTrace = results.checked.filter(p => results.runs.get(p).trace);
+  const label = p => results.runs.get(p).label;
+  const series = unit => withTrace.map((p, i) => ({ label: `${label(p)} (${unit})`, stroke: PALETTE[i % PALETTE.length] }));
+  if (withTrace.length) {
+    const saved = results.checked;
+    results.checked = withTrace;
+    timeChart(container, 'Speed', 'speed (km/h)', series('km/h'), overlay('speed_kmh'));
+    timeChart(container, 'State of charge', 'SOC (%)', series('%'), overlay('soc_pct'));
+    timeChart(container, 'Engine power', 'power (kW)', series('kW'), overlay('engine_power_kW'));
+    timeChart(container, 'Battery power (+ discharging)', 'power (kW)', series('kW'), overlay('battery_power_kW'));
+    timeChart(container, 'Fuel so far', 'fuel (g)', series('g'), overlay('fuel_cumulative_g'));
+    results.checked = saved;
+  }
+  container.dataset.runs = String(withTrace.length);
+  const compare = document.getElementById('compare');
+  compare.replaceChildren();
+  if (!results.checked.length) return;
+  const t = await getJson('/api/compare?' + results.checked.map(q).join('&'));
+  const head = el('tr', {}, el('th', {}, 'figure'));
+  t.labels.forEach((l, i) => { head.append(el('th', {}, l)); if (i > 0) head.append(el('th', {}, 'diff'), el('th', {}, 'diff %')); });
+  const body = el('tbody');
+  for (const r of t.text_rows) {
+    const row = el('tr', {}, el('td', {}, r.name));
+    r.values.forEach((v, i) => { row.append(el('td', {}, v)); if (i > 0) row.append(el('td'), el('td')); });
+    body.append(row);
+  }
+  for (const r of t.rows) {
+    const row = el('tr', { 'data-name': r.name }, el('td', {}, r.name));
+    r.values.forEach((v, i) => {
+      row.append(el('td', {}, fmt(v)));
+      if (i > 0) {
+        const cls = r.diffs[i] > 0 ? 'up' : r.diffs[i] < 0 ? 'down' : '';
+        row.append(el('td', { class: cls }, (r.diffs[i] > 0 ? '+' : '') + fmt(r.diffs[i])),
+          el('td', { class: cls }, r.percents[i] === null ? '–' : (r.percents[i] > 0 ? '+' : '') + r.percents[i].toFixed(2)));
+      }
+    });
+    body.append(row);
+  }
+  compare.append(el('table', { class: 'compare', id: 'compare-table' }, el('thead', {}, head), body));
+}
+
+document.getElementById('open-form').onsubmit = async e => {
+  e.preventDefault();
+  const path = document.getElementById('open-path').value.trim();
+  const error = document.getElementById('open-error');
+  error.textContent = '';
+  if (!path) return;
+  try {
+    const run = await getJson('/api/run?' + q(path));
+    results.runs.set(path, run);
+    const box = addFolderRow(path, 'run') || document.querySelector(`#folders tr[data-path="${CSS.escape(path)}"] input`);
+    if (box) box.checked = true;
+    if (!results.checked.includes(path)) results.checked.push(path);
+    await renderResults();
+  } catch (runError) {
+    try { await getJson('/api/farm?' + q(path)); addFolderRow(path, 'farm'); await openFarm(path); } catch (_) { error.textContent = runError.message; }
+  }
+};
+
+for (const tab of document.querySelectorAll('.tab')) {
+  tab.onclick = () => {
+    for (const t of document.querySelectorAll('.tab')) t.classList.toggle('active', t === tab);
+    document.getElementById('view-live').classList.toggle('hidden', tab.dataset.view !== 'live');
+    document.getElementById('view-results').classList.toggle('hidden', tab.dataset.view !== 'results');
+    if (tab.dataset.view === 'results') loadFolders().catch(e => { document.getElementById('open-error').textContent = e.message; });
+    else { live.charts = null; renderLiveCharts(); }
+  };
+}
+connect();
