@@ -25,6 +25,13 @@ function fmt(v, digits = 6) {
   if (v === null || v === undefined || Number.isNaN(v)) return '–';
   return String(Number(Number(v).toPrecision(digits)));
 }
+// A difference in % as compare prints it (+1.23), in powers of ten when it is huge
+// (a difference from a figure that is almost 0).
+function percent(p) {
+  if (p === null || p === undefined) return '–';
+  const text = Math.abs(p) < 1e4 ? p.toFixed(2) : p.toExponential(1);
+  return (p > 0 ? '+' : '') + text;
+}
 function fixed(v, d) { return v === null || v === undefined ? '–' : Number(v).toFixed(d); }
 function chartWidth(container) { return Math.max(560, container.clientWidth - 12); }
 
@@ -219,7 +226,7 @@ async function openFarm(path) {
     const farm = await getJson('/api/farm?' + q(path));
     const lines = farm.table.trim().split('\n').map(l => l.split(','));
     const head = lines[0];
-    const keep = ['label', 'status', 'fuel_l_per_100km', 'electricity_kwh_per_100km', 'soc_end_pct', 'distance_km'].map(c => head.indexOf(c)).filter(i => i >= 0);
+    const keep = ['label', 'status', 'distance_km', 'fuel_L_per_100km', 'electricity_kWh_per_100km', 'total_gasoline_equivalent_L_per_100km', 'final_soc_pct'].map(c => head.indexOf(c)).filter(i => i >= 0);
     const table = el('table', { class: 'list', id: 'farm-table' },
       el('thead', {}, el('tr', {}, ...keep.map(i => el('th', {}, head[i])))),
       el('tbody', {}, ...lines.slice(1).map(r => el('tr', {}, ...keep.map(i => el('td', {}, r[i] ?? ''))))));
@@ -229,32 +236,35 @@ async function openFarm(path) {
   } catch (e) { document.getElementById('open-error').textContent = e.message; }
 }
 
-function overlay(key) {
-  const tables = results.checked.map(p => { const t = results.runs.get(p).trace; return [t.time_s, t[key]]; });
+function overlay(paths, key) {
+  const tables = paths.map(p => { const t = results.runs.get(p).trace; return [t.time_s, t[key]]; });
   return tables.length === 1 ? tables[0] : uPlot.join(tables);
 }
 
+// Draws the runs ticked; a render that a newer one overtook while it waited for the
+// server is dropped.
+let renderGeneration = 0;
 async function renderResults() {
+  const generation = ++renderGeneration;
+  const checked = [...results.checked];
+  const t = checked.length ? await getJson('/api/compare?' + checked.map(q).join('&')) : null;
+  if (generation !== renderGeneration) return;
   const container = document.getElementById('result-charts');
   container.replaceChildren();
-  const withTrace = results.checked.filter(p => results.runs.get(p).trace);
+  const withTrace = checked.filter(p => results.runs.get(p).trace);
   const label = p => results.runs.get(p).label;
   const series = unit => withTrace.map((p, i) => ({ label: `${label(p)} (${unit})`, stroke: PALETTE[i % PALETTE.length] }));
   if (withTrace.length) {
-    const saved = results.checked;
-    results.checked = withTrace;
-    timeChart(container, 'Speed', 'speed (km/h)', series('km/h'), overlay('speed_kmh'));
-    timeChart(container, 'State of charge', 'SOC (%)', series('%'), overlay('soc_pct'));
-    timeChart(container, 'Engine power', 'power (kW)', series('kW'), overlay('engine_power_kW'));
-    timeChart(container, 'Battery power (+ discharging)', 'power (kW)', series('kW'), overlay('battery_power_kW'));
-    timeChart(container, 'Fuel so far', 'fuel (g)', series('g'), overlay('fuel_cumulative_g'));
-    results.checked = saved;
+    timeChart(container, 'Speed', 'speed (km/h)', series('km/h'), overlay(withTrace, 'speed_kmh'));
+    timeChart(container, 'State of charge', 'SOC (%)', series('%'), overlay(withTrace, 'soc_pct'));
+    timeChart(container, 'Engine power', 'power (kW)', series('kW'), overlay(withTrace, 'engine_power_kW'));
+    timeChart(container, 'Battery power (+ discharging)', 'power (kW)', series('kW'), overlay(withTrace, 'battery_power_kW'));
+    timeChart(container, 'Fuel so far', 'fuel (g)', series('g'), overlay(withTrace, 'fuel_cumulative_g'));
   }
   container.dataset.runs = String(withTrace.length);
   const compare = document.getElementById('compare');
   compare.replaceChildren();
-  if (!results.checked.length) return;
-  const t = await getJson('/api/compare?' + results.checked.map(q).join('&'));
+  if (!t) return;
   const head = el('tr', {}, el('th', {}, 'figure'));
   t.labels.forEach((l, i) => { head.append(el('th', {}, l)); if (i > 0) head.append(el('th', {}, 'diff'), el('th', {}, 'diff %')); });
   const body = el('tbody');
@@ -270,7 +280,7 @@ async function renderResults() {
       if (i > 0) {
         const cls = r.diffs[i] > 0 ? 'up' : r.diffs[i] < 0 ? 'down' : '';
         row.append(el('td', { class: cls }, (r.diffs[i] > 0 ? '+' : '') + fmt(r.diffs[i])),
-          el('td', { class: cls }, r.percents[i] === null ? '–' : (r.percents[i] > 0 ? '+' : '') + r.percents[i].toFixed(2)));
+          el('td', { class: cls }, percent(r.percents[i])));
       }
     });
     body.append(row);

@@ -35,15 +35,17 @@ constexpr auto kRunTimeout = std::chrono::minutes(6);
 constexpr auto kFinishedRunTimeout = std::chrono::minutes(2);
 // A screenshot of the page with its charts drawn is tens of kilobytes; a blank one a few.
 constexpr uintmax_t kMinScreenshotBytes = 30000;
+constexpr int kLowSoc_pct = 30;
 constexpr const char* kChromium = "/usr/bin/chromium";
 constexpr const char* kNode = "/usr/bin/node";
 
 std::string scenario(const TempDir& dir, const std::string& name, const std::string& controller, int repeat,
-                     bool signals) {
+                     bool signals, int initial_soc_pct = 90) {
   return dir.write(name + ".pbtxt", "name: \"" + name + "\"\nvehicle_file: \"" +
                                         source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
                                         "\"\ncycle { library: \"wltc_class3b\" repeat: " + std::to_string(repeat) +
-                                        " }\ninitial_soc_pct: 90\ncontroller { name: \"" + controller + "\" }\n" +
+                                        " }\ninitial_soc_pct: " + std::to_string(initial_soc_pct) +
+                                        "\ncontroller { name: \"" + controller + "\" }\n" +
                                         (signals ? "output { controller_signals: true }\n" : ""));
 }
 
@@ -69,10 +71,11 @@ TEST(DashboardBrowser, ShowsARunAndAFarmLiveAndFinishedRunsSideBySide) {
   ASSERT_TRUE(std::filesystem::exists(PHEVSIM_PLAYWRIGHT)) << PHEVSIM_PLAYWRIGHT << ": the build's `npm ci` installs it";
 
   TempDir dir;
-  // Two finished runs under the served root, different controllers (no DDS needed).
+  // Two finished runs under the served root, different controllers, from a low SOC so
+  // that their engines run and their figures differ (no DDS needed).
   const std::string root = dir.file("results");
   for (const auto& [label, controller] : {std::pair<std::string, std::string>{"a_cdcs", "cdcs"}, {"b_ecms", "ecms"}}) {
-    const auto r = run_to_end({PHEVSIM_BINARY, "run", scenario(dir, label, controller, 1, false), "--in-process",
+    const auto r = run_to_end({PHEVSIM_BINARY, "run", scenario(dir, label, controller, 1, false, kLowSoc_pct), "--in-process", "--quiet",
                                "--out", root + "/runs/" + label},
                               kFinishedRunTimeout);
     ASSERT_EQ(r.status, 0) << r.err;
@@ -86,7 +89,7 @@ TEST(DashboardBrowser, ShowsARunAndAFarmLiveAndFinishedRunsSideBySide) {
 
   // A run long enough to be watched while it steps (the fuzzy manager publishes its
   // SOC forecast), and a small farm.
-  auto run = lan.run_in("a", {PHEVSIM_BINARY, "run", scenario(dir, "dash_live", "fuzzy_ml", 6, true), "--out",
+  auto run = lan.run_in("a", {PHEVSIM_BINARY, "run", scenario(dir, "dash_live", "fuzzy_ml", 6, true), "--quiet", "--out",
                               dir.file("live")},
                         dds_env());
   const std::string farm_file = dir.write("farm.pbtxt", "name: \"dash_farm\"\nbase_file: \"" +

@@ -72,12 +72,14 @@ function check(ok, what) {
       await page.waitForSelector(box, { timeout: STEP_TIMEOUT_MS });
       await page.check(box);
     }
-    await page.waitForSelector('#compare-table tr[data-name="fuel_l_per_100km"]', { timeout: STEP_TIMEOUT_MS });
+    await page.waitForSelector('#result-charts[data-runs="2"]', { timeout: STEP_TIMEOUT_MS });
+    await page.waitForFunction(() => document.querySelectorAll('#compare-table thead th').length === 5 &&
+      document.querySelector('#compare-table tr[data-name="fuel_L_per_100km"]'), null, { timeout: STEP_TIMEOUT_MS });
     const runs = await page.getAttribute('#result-charts', 'data-runs');
     check(runs === '2', 'the results view overlays two runs');
     const head = await page.textContent('#compare-table thead');
     check(head.includes('diff %'), 'the summary table has the differences');
-    const cells = await page.$$eval('#compare-table tr[data-name="fuel_l_per_100km"] td', tds => tds.map(t => t.textContent));
+    const cells = await page.$$eval('#compare-table tr[data-name="fuel_L_per_100km"] td', tds => tds.map(t => t.textContent));
     check(cells.length === 5 && cells[1] !== cells[2], `the fuel of the two runs side by side (${cells.join(' | ')})`);
     await page.screenshot({ path: process.env.SCREENSHOT_DIR + '/results.png', fullPage: true });
 

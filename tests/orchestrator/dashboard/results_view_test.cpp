@@ -34,7 +34,7 @@ std::string finished_run(const TempDir& dir, const std::string& out, const std::
                                            "\"\ncycle { library: \"wltc_class3b\" }\ninitial_soc_pct: 90\n"
                                            "controller { name: \"" +
                                            controller + "\" }\n");
-  const auto r = run_to_end({PHEVSIM_BINARY, "run", scenario, "--in-process", "--out", out}, kRunTimeout);
+  const auto r = run_to_end({PHEVSIM_BINARY, "run", scenario, "--in-process", "--quiet", "--out", out}, kRunTimeout);
   EXPECT_EQ(r.status, 0) << r.err;
   return out;
 }
