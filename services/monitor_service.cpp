@@ -97,8 +97,8 @@ bool parse_monitor_args(const std::vector<std::string>& args, MonitorOptions* ou
 struct Printed {
   uint64_t seq = 0;
   bool done = false;
-  bool final = false;    // a farm's finished line
-  std::string counts;    // a farm's counts last printed
+  bool final = false;  // a farm's finished line
+  std::string counts;  // a farm's counts last printed
 };
 
 // What a farm line reports that can change (the rate changes every sample).
@@ -212,8 +212,8 @@ class Monitor {
     for (const auto& [key, w] : watch_.scenarios()) total_rate += w.done ? 0 : w.steps_per_s;
     std::printf("\033[H\033[2Jphevsim monitor: domain %d, %s, %zu scenario(s), %zu farm(s), %.0f steps/s in all\n\n",
                 options_.domain_id,
-                options_.group.empty() ? "every partition" : ("partition " + options_.group).c_str(), watch_.scenarios().size(),
-                watch_.farms().size(), total_rate);
+                options_.group.empty() ? "every partition" : ("partition " + options_.group).c_str(),
+                watch_.scenarios().size(), watch_.farms().size(), total_rate);
     if (!watch_.farms().empty()) {
       std::printf("%-28s %11s %7s %8s %12s %9s  %s\n", "farm", "done/total", "failed", "running", "steps/s", "left s",
                   "workers (busy/lanes)");

@@ -14,8 +14,8 @@ Watch::Watch(int domain_id, const std::string& group, const std::string& scenari
       samples_(
           node_.reader<dds::MonitorSamplePubSubType>(topic::kMonitorSample, monitor_reader_qos(TopicKind::kMonitor))),
       farms_(node_.reader<dds::FarmProgressPubSubType>(topic::kFarmProgress, monitor_reader_qos(TopicKind::kState))),
-      control_(node_.reader<dds::ScenarioControlPubSubType>(topic::kScenarioControl,
-                                                            monitor_reader_qos(TopicKind::kState))),
+      control_(
+          node_.reader<dds::ScenarioControlPubSubType>(topic::kScenarioControl, monitor_reader_qos(TopicKind::kState))),
       summary_(node_.reader<dds::ScenarioSummaryPubSubType>(topic::kScenarioSummary,
                                                             monitor_reader_qos(TopicKind::kState))) {}
 

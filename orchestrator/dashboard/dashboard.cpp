@@ -63,8 +63,8 @@ struct Series {
     fuel_g.push_back(s.fuel_cumulative_g());
   }
   void thin() {
-    for (auto* v : {&time_s, &speed_kmh, &target_kmh, &soc_pct, &forecast_pct, &mode, &engine_kW, &battery_kW,
-                    &fuel_g}) {
+    for (auto* v :
+         {&time_s, &speed_kmh, &target_kmh, &soc_pct, &forecast_pct, &mode, &engine_kW, &battery_kW, &fuel_g}) {
       std::vector<double> kept;
       for (size_t i = 0; i < v->size(); i += 2) kept.push_back((*v)[i]);
       if (v->size() % 2 == 0 && !v->empty()) kept.push_back(v->back());  // the newest point stays
@@ -79,9 +79,9 @@ struct Series {
       for (size_t i = from; i < v.size(); ++i) out += (i > from ? "," : "") + json_number(v[i]);
       return out + "]";
     };
-    return "{" + col("time_s", time_s) + "," + col("speed_kmh", speed_kmh) + "," + col("target_kmh", target_kmh) +
-           "," + col("soc_pct", soc_pct) + "," + col("soc_forecast_pct", forecast_pct) + "," + col("mode", mode) +
-           "," + col("engine_kW", engine_kW) + "," + col("battery_kW", battery_kW) + "," + col("fuel_g", fuel_g) + "}";
+    return "{" + col("time_s", time_s) + "," + col("speed_kmh", speed_kmh) + "," + col("target_kmh", target_kmh) + "," +
+           col("soc_pct", soc_pct) + "," + col("soc_forecast_pct", forecast_pct) + "," + col("mode", mode) + "," +
+           col("engine_kW", engine_kW) + "," + col("battery_kW", battery_kW) + "," + col("fuel_g", fuel_g) + "}";
   }
 };
 
@@ -141,17 +141,19 @@ class Live {
       // A page replaces the series it has (restart) or appends the new points.
       const bool restart = all || found == series_.end() || found->second.sent == 0;
       const dds::MonitorSample& s = w.last;
-      scenarios += std::string(scenarios.empty() ? "" : ",") + "{\"key\":" + json_quote(key) +
-                   ",\"id\":" + json_quote(w.id) + ",\"partition\":" + json_quote(w.group) +
-                   ",\"step\":" + std::to_string(s.k()) + ",\"steps\":" + std::to_string(s.steps()) +
-                   ",\"mode\":" + json_quote(mode_name(static_cast<Mode>(s.mode()))) +
-                   ",\"steps_per_s\":" + json_number(w.done ? 0 : w.steps_per_s) +
-                   ",\"since_step\":" + std::to_string(w.first_k) + ",\"missed\":" + std::to_string(w.missed) +
-                   ",\"done\":" + (w.done ? "true" : "false") + ",\"ok\":" + (w.ok ? "true" : "false") +
-                   ",\"fuel_l_per_100km\":" + json_number(w.have_summary ? w.summary.fuel_l_per_100km() : std::nan("")) +
-                   ",\"restart\":" + (restart ? "true" : "false") + ",\"points\":" + points + "}";
+      scenarios +=
+          std::string(scenarios.empty() ? "" : ",") + "{\"key\":" + json_quote(key) + ",\"id\":" + json_quote(w.id) +
+          ",\"partition\":" + json_quote(w.group) + ",\"step\":" + std::to_string(s.k()) +
+          ",\"steps\":" + std::to_string(s.steps()) +
+          ",\"mode\":" + json_quote(mode_name(static_cast<Mode>(s.mode()))) +
+          ",\"steps_per_s\":" + json_number(w.done ? 0 : w.steps_per_s) +
+          ",\"since_step\":" + std::to_string(w.first_k) + ",\"missed\":" + std::to_string(w.missed) +
+          ",\"done\":" + (w.done ? "true" : "false") + ",\"ok\":" + (w.ok ? "true" : "false") +
+          ",\"fuel_l_per_100km\":" + json_number(w.have_summary ? w.summary.fuel_l_per_100km() : std::nan("")) +
+          ",\"restart\":" + (restart ? "true" : "false") + ",\"points\":" + points + "}";
     }
-    for (const auto& [key, f] : watch_.farms()) farms += std::string(farms.empty() ? "" : ",") + farm_progress_json(key, f);
+    for (const auto& [key, f] : watch_.farms())
+      farms += std::string(farms.empty() ? "" : ",") + farm_progress_json(key, f);
     return std::string("{\"type\":\"") + type + "\",\"domain\":" + std::to_string(domain_id_) + ",\"scenarios\":[" +
            scenarios + "],\"farms\":[" + farms + "]}";
   }
@@ -188,8 +190,7 @@ HttpResponse answer(const std::string& target, const ServedFolders& served) {
     }
   } catch (const Error& e) {
     const std::string what = e.what();
-    return error_response(what.find("outside the served folders") != std::string::npos ? kHttpForbidden
-                                                                                         : kHttpNotFound,
+    return error_response(what.find("outside the served folders") != std::string::npos ? kHttpForbidden : kHttpNotFound,
                           what);
   }
   return error_response(kHttpNotFound, "no such page: " + path);
@@ -263,7 +264,8 @@ int dashboard_command(const std::vector<std::string>& args) {
       if (ec) return;
       const std::string update = live.collect();
       if (server.clients() > 0) server.broadcast(update);
-      const bool expired = o.duration_s > 0 && std::chrono::duration<double>(Clock::now() - start).count() >= o.duration_s;
+      const bool expired =
+          o.duration_s > 0 && std::chrono::duration<double>(Clock::now() - start).count() >= o.duration_s;
       if (services::stop_requested() || expired) {
         io.stop();
         return;

@@ -4,8 +4,8 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/websocket.hpp>
-#include <chrono>
 #include <cctype>
+#include <chrono>
 #include <deque>
 #include <map>
 #include <optional>
@@ -131,8 +131,8 @@ class HttpSession : public std::enable_shared_from_this<HttpSession> {
     } else {
       r = server_->handler(target);
     }
-    auto response = std::make_shared<http::response<http::string_body>>(static_cast<http::status>(r.status),
-                                                                         request.version());
+    auto response =
+        std::make_shared<http::response<http::string_body>>(static_cast<http::status>(r.status), request.version());
     response->set(http::field::server, "phevsim-dashboard");
     response->set(http::field::content_type, r.content_type);
     response->set(http::field::cache_control, "no-store");

@@ -126,9 +126,9 @@ std::string run_json(const std::string& dir) {
   std::string trace = "null";
   std::error_code ec;
   if (fs::is_regular_file(trace_path, ec)) {
-    const std::vector<std::string> columns = {"time_s",           "speed_kmh",        "target_speed_kmh",
-                                              "soc_pct",          "mode",             "engine_speed_rpm",
-                                              "engine_torque_Nm", "battery_power_kW", "fuel_cumulative_g"};
+    const std::vector<std::string> columns = {
+        "time_s",           "speed_kmh",        "target_speed_kmh", "soc_pct",          "mode",
+        "engine_speed_rpm", "engine_torque_Nm", "battery_power_kW", "fuel_cumulative_g"};
     const CsvTable t = read_csv(trace_path, columns, BadCell::kMissing);
     const bool forecast = t.has_column("soc_forecast_pct");
     const size_t every = std::max<size_t>(1, (t.rows.size() + kMaxTraceRows - 1) / kMaxTraceRows);
@@ -149,10 +149,11 @@ std::string run_json(const std::string& dir) {
     }
     trace = "{\"time_s\":" + array_of(column("time_s")) + ",\"speed_kmh\":" + array_of(column("speed_kmh")) +
             ",\"target_speed_kmh\":" + array_of(column("target_speed_kmh")) +
-            ",\"soc_pct\":" + array_of(column("soc_pct")) + ",\"soc_forecast_pct\":" +
-            (forecast ? array_of(column("soc_forecast_pct")) : "null") + ",\"mode\":" + array_of(column("mode")) +
-            ",\"engine_power_kW\":" + array_of(engine_kW) + ",\"battery_power_kW\":" +
-            array_of(column("battery_power_kW")) + ",\"fuel_cumulative_g\":" + array_of(column("fuel_cumulative_g")) +
+            ",\"soc_pct\":" + array_of(column("soc_pct")) +
+            ",\"soc_forecast_pct\":" + (forecast ? array_of(column("soc_forecast_pct")) : "null") +
+            ",\"mode\":" + array_of(column("mode")) + ",\"engine_power_kW\":" + array_of(engine_kW) +
+            ",\"battery_power_kW\":" + array_of(column("battery_power_kW")) +
+            ",\"fuel_cumulative_g\":" + array_of(column("fuel_cumulative_g")) +
             ",\"rows\":" + std::to_string(t.rows.size()) + "}";
   }
   return "{\"label\":" + json_quote(run.label) + ",\"path\":" + json_quote(dir) +
@@ -169,8 +170,9 @@ std::string compare_json(const std::vector<std::string>& dirs) {
                  ",\"values\":" + strings_of(r.values) + "}";
   }
   for (const auto& r : t.rows) {
-    rows += std::string(rows.empty() ? "" : ",") + "{\"name\":" + json_quote(r.name) + ",\"values\":" +
-            array_of(r.values) + ",\"diffs\":" + array_of(r.diffs) + ",\"percents\":" + array_of(r.percents) + "}";
+    rows += std::string(rows.empty() ? "" : ",") + "{\"name\":" + json_quote(r.name) +
+            ",\"values\":" + array_of(r.values) + ",\"diffs\":" + array_of(r.diffs) +
+            ",\"percents\":" + array_of(r.percents) + "}";
   }
   return "{\"labels\":" + strings_of(t.labels) + ",\"text_rows\":[" + text_rows + "],\"rows\":[" + rows + "]}";
 }

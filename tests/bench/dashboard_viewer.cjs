@@ -6,7 +6,9 @@
 const { chromium } = require(process.env.PHEVSIM_PLAYWRIGHT);
 
 (async () => {
-  const browser = await chromium.launch({ executablePath: '/usr/bin/chromium', args: ['--no-sandbox'] });
+  // The page is closed by this script's own handler: playwright's would close it first.
+  const browser = await chromium.launch({ executablePath: '/usr/bin/chromium', args: ['--no-sandbox'],
+    handleSIGTERM: false, handleSIGINT: false });
   const page = await browser.newPage({ viewport: { width: 1600, height: 1200 } });
   await page.goto(process.env.DASHBOARD_URL);
   await page.waitForFunction(() => document.getElementById('status').textContent.startsWith('live'));

@@ -3,6 +3,8 @@
 // symbolic links that lead out are refused. And what it sends of a run is the run's:
 // the trace thinned to a bounded number of rows that keeps its first and last, the
 // summary table is compare's.
+#include "orchestrator/dashboard/results_view.h"
+
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -10,7 +12,6 @@
 #include <string>
 
 #include "orchestrator/dashboard/http_server.h"
-#include "orchestrator/dashboard/results_view.h"
 #include "orchestrator/studies/compare.h"
 #include "plant/common/csv.h"
 #include "plant/common/error.h"
@@ -43,7 +44,8 @@ bool refused_as_outside(const ServedFolders& served, const std::string& path) {
   try {
     served.resolve(path);
   } catch (const Error& e) {
-    return e.code() == ErrorCode::kInput && std::string(e.what()).find("outside the served folders") != std::string::npos;
+    return e.code() == ErrorCode::kInput &&
+           std::string(e.what()).find("outside the served folders") != std::string::npos;
   }
   return false;
 }
