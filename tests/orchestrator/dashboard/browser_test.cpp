@@ -89,11 +89,17 @@ TEST(DashboardBrowser, ShowsARunAndAFarmLiveAndFinishedRunsSideBySide) {
   ASSERT_FALSE(url.empty()) << dashboard->err();
 
   // A run long enough to be watched while it steps (the fuzzy manager publishes its
-  // SOC forecast), then a small farm.
+  // SOC forecast), and a small farm.
   auto run = lan.run_in(
       "a",
       {PHEVSIM_BINARY, "run", scenario(dir, "dash_live", "fuzzy_ml", 6, true), "--quiet", "--out", dir.file("live")},
       dds_env());
+  const std::string farm_file =
+      dir.write("farm.pbtxt", "name: \"dash_farm\"\nbase_file: \"" + scenario(dir, "dash_farm_base", "cdcs", 2, false) +
+                                  "\"\nsweep { field: \"initial_soc_pct\" values: [\"90\", "
+                                  "\"60\", \"30\"] }\n");
+  auto farm = lan.run_in("a", {PHEVSIM_BINARY, "farm", farm_file, "--out", dir.file("farm")}, dds_env());
+
   std::filesystem::create_directories(PHEVSIM_ARTEFACT_DIR);
   auto page = lan.run_in("a", joined_output({kNode, source_path("tests/orchestrator/dashboard/dashboard_page.cjs")}),
                          {{"PHEVSIM_PLAYWRIGHT", PHEVSIM_PLAYWRIGHT},
@@ -102,20 +108,12 @@ TEST(DashboardBrowser, ShowsARunAndAFarmLiveAndFinishedRunsSideBySide) {
                           {"RUN_B", "runs/b_ecms"},
                           {"FARM_ID", "dash_farm"},
                           {"SCREENSHOT_DIR", PHEVSIM_ARTEFACT_DIR}});
-  // The farm after the run: together with the browser, the run's services and the
-  // farm's workers and logger they overload a 2-core machine that others share.
-  ASSERT_TRUE(run->wait(kRunTimeout));
-  EXPECT_EQ(run->exit_status(), 0) << run->err();
-  const std::string farm_file =
-      dir.write("farm.pbtxt", "name: \"dash_farm\"\nbase_file: \"" + scenario(dir, "dash_farm_base", "cdcs", 2, false) +
-                                  "\"\nsweep { field: \"initial_soc_pct\" values: [\"90\", "
-                                  "\"60\", \"30\"] }\n");
-  auto farm = lan.run_in("a", {PHEVSIM_BINARY, "farm", farm_file, "--out", dir.file("farm")}, dds_env());
-
   ASSERT_TRUE(page->wait(kPageTimeout)) << page->err();
   EXPECT_EQ(page->exit_status(), 0) << page->err();
   std::cout << page->err();
 
+  ASSERT_TRUE(run->wait(kRunTimeout));
+  EXPECT_EQ(run->exit_status(), 0) << run->err();
   ASSERT_TRUE(farm->wait(kRunTimeout));
   EXPECT_EQ(farm->exit_status(), 0) << farm->err();
   for (const char* shot : {"live.png", "results.png"}) {

@@ -48,14 +48,7 @@ function check(ok, what) {
     check(forecast.includes('SOC (%)') && forecast.includes('forecast'), 'the SOC chart has SOC and the controller forecast in its legend');
     await page.screenshot({ path: process.env.SCREENSHOT_DIR + '/live.png', fullPage: true });
 
-    // The run ends: its row says done.
-    await page.waitForFunction(() => {
-      const r = document.querySelector('#scenarios tbody tr[data-id^="dash_live."] td.state');
-      return r && r.textContent.startsWith('done');
-    }, null, { timeout: STEP_TIMEOUT_MS });
-    check(true, 'the run is shown done with its fuel');
-
-    // The farm (started when the run has ended): its done-count rises to its total.
+    // The farm's done-count rises to its total.
     const farmRow = `#farms tbody tr[data-key*="${process.env.FARM_ID}."]`;
     await page.waitForSelector(farmRow, { timeout: STEP_TIMEOUT_MS });
     await page.waitForFunction(sel => {
@@ -64,6 +57,13 @@ function check(ok, what) {
     }, farmRow, { timeout: STEP_TIMEOUT_MS });
     const total = await page.getAttribute(farmRow, 'data-total');
     check(Number(total) === 3, `the farm's done-count reaches its total (${total})`);
+
+    // The run ends: its row says done.
+    await page.waitForFunction(() => {
+      const r = document.querySelector('#scenarios tbody tr[data-id^="dash_live."] td.state');
+      return r && r.textContent.startsWith('done');
+    }, null, { timeout: STEP_TIMEOUT_MS });
+    check(true, 'the run is shown done with its fuel');
 
     // Results: two finished runs overlaid, their summaries side by side.
     await page.click('#tab-results');
