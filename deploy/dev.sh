@@ -16,6 +16,7 @@ case "$job" in
   test)  bash deploy/format.sh --check && ctest --test-dir "$BUILD_DIR" --output-on-failure -j"$(nproc)" ;;
   bench) "$BUILD_DIR/tests/phevsim_bench" && bash tests/bench/farm_scaling.sh "$(cd "$BUILD_DIR" && pwd)" &&
          bash tests/bench/farm_limit.sh "$(cd "$BUILD_DIR" && pwd)/orchestrator/phevsim" &&
-         /usr/bin/python3 tests/bench/python_run.py "$BUILD_DIR" ;;
+         /usr/bin/python3 tests/bench/python_run.py "$BUILD_DIR" &&
+         bash tests/bench/watch_overhead.sh "$(cd "$BUILD_DIR" && pwd)" ;;
   *) echo "usage: deploy/dev.sh [main|test|bench]" >&2; exit 2 ;;
 esac

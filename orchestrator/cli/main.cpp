@@ -17,6 +17,7 @@
 #include "orchestrator/cli/run_command.h"
 #include "orchestrator/cli/security_command.h"
 #include "orchestrator/cli/vehicle_command.h"
+#include "orchestrator/dashboard/dashboard.h"
 #include "orchestrator/studies/rank.h"
 #include "orchestrator/studies/reproduce.h"
 #include "plant/common/error.h"
@@ -38,6 +39,7 @@ std::string usage() {
          "  farm FARM.pbtxt         run a sweep of scenarios on workers; one table of results\n"
          "  worker                  DDS service: hosts many farm scenarios at once\n"
          "  monitor                 live view of every run and farm on the DDS domain (read-only)\n"
+         "  dashboard               the live view and finished results in a browser (HTTP, WebSocket)\n"
          "  security init DIR       DDS Security: a CA, identities, governance and permissions\n"
          "  controllers             the energy managers a scenario can name, one line each\n"
          "  cycle list              the drive cycles shipped with phevsim\n"
@@ -81,6 +83,7 @@ int dispatch(const std::string& command, const std::vector<std::string>& rest) {
   if (command == "controller") return phevsim::services::controller_main(rest);
   if (command == "logger") return phevsim::services::logger_main(rest);
   if (command == "monitor") return phevsim::services::monitor_main(rest);
+  if (command == "dashboard") return phevsim::dashboard::dashboard_command(rest);
   if (command == "worker") return phevsim::services::worker_main(rest);
   if (command == "farm") return phevsim::farm_command(rest);
   if (command == "security") return phevsim::security_command(rest);
