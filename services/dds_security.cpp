@@ -137,8 +137,7 @@ const std::vector<RolePermissions>& security_roles() {
        {kScenarioControl, kStepDone, kControllerSignals, kAftertreatment, kLaneAssignment, kStepBatch,
         kAftertreatmentBatch}},
       {"worker",  // a --log-lanes worker also writes its lanes' summaries and monitor samples
-       {kWorkerStatus, kWorkerReport, kStepBatch, kAftertreatmentBatch, kFileRequest, kScenarioSummary,
-        kMonitorSample},
+       {kWorkerStatus, kWorkerReport, kStepBatch, kAftertreatmentBatch, kFileRequest, kScenarioSummary, kMonitorSample},
        {kLaneAssignment, kFarmTick, kFileChunk}},
       {"monitor", {}, {kMonitorSample, kFarmProgress, kScenarioControl, kScenarioSummary}},
       {"dashboard", {}, {kMonitorSample, kFarmProgress, kScenarioControl, kScenarioSummary}},

@@ -203,7 +203,7 @@ struct WorkerNode {
   Writer<dds::AftertreatmentBatch>& aftertreatment_batch;
   Writer<dds::ScenarioSummary>& summary;  // --log-lanes
   Writer<dds::MonitorSample>& monitor;    // --log-lanes
-  FileFetcher files;  // the files of assignments, by content
+  FileFetcher files;                      // the files of assignments, by content
 };
 
 class WorkerService {
@@ -320,8 +320,8 @@ class WorkerService {
           waiting_.emplace_back(a, farm);
           continue;
         }
-        lanes_[id] = std::make_unique<Lane>(a, farm, received_scenario(shipped, store_, "scenario " + id),
-                                            options_.log_lanes);
+        lanes_[id] =
+            std::make_unique<Lane>(a, farm, received_scenario(shipped, store_, "scenario " + id), options_.log_lanes);
         link(farm);
         spdlog::info("lane {} attempt {} ({} steps)", id, a.attempt(), lanes_[id]->scenario.sampled.steps);
       } catch (const std::exception& e) {
