@@ -150,7 +150,10 @@ TEST(SecurityPermissions, OnlyTheRightRolesWriteTicksAssignmentsStepsAndCommands
   EXPECT_EQ(writers[topic::kControlCommand], std::set<std::string>{"controller"});
   EXPECT_EQ(writers[topic::kVehicleMeasurement], std::set<std::string>{"plant"});
   EXPECT_EQ(writers[topic::kStepDone], std::set<std::string>{"plant"});
-  EXPECT_EQ(writers[topic::kStepBatch], std::set<std::string>{"worker"});
+  EXPECT_EQ(writers[topic::kTimeGrant], std::set<std::string>{"orchestrator"});
+  EXPECT_EQ(writers[topic::kFileChunk], std::set<std::string>{"orchestrator"});
+  // A farm's workers and, within a time grant of `phevsim run`, the plant.
+  EXPECT_EQ(writers[topic::kStepBatch], (std::set<std::string>{"plant", "worker"}));
   EXPECT_EQ(writers[topic::kWorkerReport], std::set<std::string>{"worker"});
   for (const char* watcher : {"monitor", "dashboard"}) {
     const auto& r = services::role_permissions(watcher);
