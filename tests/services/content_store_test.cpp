@@ -72,13 +72,12 @@ TEST(ContentStore, BytesThatDoNotHashToTheirNameAreRefused) {
 class Shipped : public ::testing::Test {
  protected:
   void SetUp() override {
-    const std::string cycle = dir_.write("my_trip.csv", read_text(source_path("plant/data/cycles/udds.csv")));
+    dir_.write("my_trip.csv", read_text(source_path("plant/data/cycles/udds.csv")));
     scenario_ = dir_.write("s.pbtxt", "name: \"shipped\"\nvehicle_file: \"" +
                                           source_path("plant/data/vehicles/outlander_phev_2019.pbtxt") +
                                           "\"\nvehicle_override { chassis { mass_kg: 2100 } }\n"
                                           "cycle { file: \"my_trip.csv\" }\ninitial_soc_pct: 60\n"
                                           "controller { name: \"fuzzy_ml\" }\n");
-    (void)cycle;
   }
   // Moves every file `shipped` names from `from` to `to` as bytes, as the DDS transfer
   // does (the vehicle first: it names the rest).

@@ -29,10 +29,12 @@
 #include "services/dds_setup.h"
 #include "services/node.h"
 #include "services/process.h"
+#include "support/farm_results.h"
 #include "support/temp_dir.h"
 
 namespace phevsim {
 namespace {
+using phevsim::testing::expect_each_equals_a_run_alone;
 using phevsim::testing::NetnsLan;
 using phevsim::testing::Process;
 using phevsim::testing::read_text;
@@ -342,18 +344,7 @@ TEST_F(AcrossNamespaces, AFarmRunsOnWorkersInTwoOtherNamespaces) {
   size_t done_once = 0;
   for (size_t at = table.find(",done,1,"); at != std::string::npos; at = table.find(",done,1,", at + 1)) ++done_once;
   EXPECT_EQ(done_once, 4u) << table;
-  size_t checked = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(out)) {
-    if (!entry.is_directory()) continue;
-    const std::string d = entry.path().string();
-    Process alone({PHEVSIM_BINARY, "run", d + "/scenario.pbtxt", "--in-process", "--quiet", "--out", d + ".alone"});
-    ASSERT_TRUE(alone.wait(kRunTimeout)) << alone.err();
-    for (const char* f : {"trace.csv", "summary.json"}) {
-      EXPECT_TRUE(read_text(d + "/" + f) == read_text(d + ".alone/" + f)) << d << ": " << f << " differs";
-    }
-    ++checked;
-  }
-  EXPECT_EQ(checked, 4u);
+  expect_each_equals_a_run_alone(out, 4);
   for (Process* w : workers) EXPECT_FALSE(maps_fastdds_shm(w->pid())) << "a worker uses shared memory";
 }
 
@@ -409,18 +400,7 @@ TEST_F(AcrossNamespaces, AWorkerThatSeesNoProjectFileGetsItsFilesFromTheFarm) {
   size_t fetched = 0;
   for (const auto& entry : std::filesystem::directory_iterator(worker_cache)) fetched += entry.is_directory() ? 1 : 0;
   EXPECT_GE(fetched, 8u) << "vehicle, maps, cycles, rules and forecaster, fetched over DDS";
-  size_t checked = 0;
-  for (const auto& entry : std::filesystem::directory_iterator(out)) {
-    if (!entry.is_directory()) continue;
-    const std::string d = entry.path().string();
-    Process alone({PHEVSIM_BINARY, "run", d + "/scenario.pbtxt", "--in-process", "--quiet", "--out", d + ".alone"});
-    ASSERT_TRUE(alone.wait(kRunTimeout)) << alone.err();
-    for (const char* f : {"trace.csv", "summary.json"}) {
-      EXPECT_TRUE(read_text(d + "/" + f) == read_text(d + ".alone/" + f)) << d << ": " << f << " differs";
-    }
-    ++checked;
-  }
-  EXPECT_EQ(checked, 4u);
+  expect_each_equals_a_run_alone(out, 4);
 }
 
 }  // namespace
